@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.22)
+project(obsloc VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(OBSLOC_WERROR "Treat warnings in obsloc's own code as errors" ON)
+option(OBSLOC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+set(OBSLOC_VENV "${CMAKE_SOURCE_DIR}/.venv" CACHE PATH "Project venv holding the lcm wheel")
+
+# Warnings for the project's own targets (third-party headers are system includes).
+add_library(obsloc_warnings INTERFACE)
+target_compile_options(obsloc_warnings INTERFACE -Wall -Wextra -Wpedantic
+  $<$<BOOL:${OBSLOC_WERROR}>:-Werror>)
+if(OBSLOC_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# --- Dependencies ------------------------------------------------------------------------
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Ceres REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(Threads REQUIRED)
+# LCM comes from the lcm wheel in the project venv (C++ library, lcm-gen, lcm.jar).
+file(GLOB OBSLOC_LCM_CMAKE_DIRS "${OBSLOC_VENV}/lib/python3*/site-packages/lib/lcm/cmake")
+find_package(lcm 1.5 REQUIRED CONFIG HINTS ${OBSLOC_LCM_CMAKE_DIRS})
+
+# Version string with the git revision, for trial metadata and campaign.json.
+execute_process(COMMAND git describe --always --dirty --abbrev=12
+  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE OBSLOC_GIT_REV
+  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT OBSLOC_GIT_REV)
+  set(OBSLOC_GIT_REV "unknown")
+endif()
+
+add_subdirectory(lcmtypes)
+add_subdirectory(core)
+add_subdirectory(tools)
+
+include(CTest)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,72 @@
+// The residuals of the NMPC's least-squares problem (paper eq. 8-12), as Ceres cost
+// functions with analytic Jacobians. One stage k of the multiple-shooting horizon has
+// the state block x_k = [x, y, psi] and the input block u_k = [v_i^x, v_i^y, v_j^x, v_j^y].
+#pragma once
+
+#include <Eigen/Core>
+#include <ceres/sized_cost_function.h>
+
+namespace obsloc {
+
+// 8b: the gap of the forward-Euler dynamics, sqrt(w) (x_{k+1} - x_k - f(x_k, u_k) dt).
+// Parameters: x_k, u_k, x_{k+1}.
+class DynamicsResidual final : public ceres::SizedCostFunction<3, 3, 4, 3> {
+ public:
+  DynamicsResidual(double dt, double weight);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  double dt_, sqrt_w_;
+};
+
+// J_O (eq. 10): sqrt(w_O) a_O / (|f_O(x_k, u_k)| + eps_O). The absolute value: eq. 10 as
+// printed, a_O / (f_O + eps_O), is singular where f_O = -eps_O and rewards negative f_O,
+// yet det O < 0 is as observable as det O > 0; |f_O| makes both signs equally good.
+// Parameters: x_k, u_k.
+class ObservabilityResidual final : public ceres::SizedCostFunction<1, 3, 4> {
+ public:
+  ObservabilityResidual(double a_O, double eps_O, double w_O);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  double a_O_, eps_O_, sqrt_w_;
+};
+
+// J_C (eq. 11): sqrt(w_C) (p_k - p~_k). The reference and the weight are read from
+// storage that the controller updates every step. Parameters: x_k.
+class TrackingResidual final : public ceres::SizedCostFunction<2, 3> {
+ public:
+  TrackingResidual(const Eigen::Vector2d* reference, const double* sqrt_w_C);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  const Eigen::Vector2d* reference_;
+  const double* sqrt_w_;
+};
+
+// J_U (eq. 12): sqrt(w_U) (u_k - u_{k-1}). Parameters: u_{k-1}, u_k.
+class SmoothingResidual final : public ceres::SizedCostFunction<4, 4, 4> {
+ public:
+  explicit SmoothingResidual(double w_U);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  double sqrt_w_;
+};
+
+// 8d as a penalty: sqrt(w) max(0, d_safe - ||p_k||). Parameters: x_k.
+class SafeDistanceResidual final : public ceres::SizedCostFunction<1, 3> {
+ public:
+  SafeDistanceResidual(double d_safe, double weight);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  double d_safe_, sqrt_w_;
+};
+
+}  // namespace obsloc

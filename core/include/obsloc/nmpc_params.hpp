@@ -1,0 +1,36 @@
+// Parameters of the observability-maximizing NMPC (paper section 3 and 4.1).
+#pragma once
+
+#include <Eigen/Core>
+
+namespace obsloc {
+
+struct NmpcParams {
+  int horizon = 50;        // N stages
+  double dt = 0.02;        // delta_t, s (T_f = N delta_t = 1 s)
+  // J_O (eq. 10): w_O * (a_O / (|f_O| + eps_O))^2 per stage.
+  double a_O = 0.021;
+  double eps_O = 0.001;
+  double w_O = 1.0;
+  // J_C (eq. 11): w_C * ||p_k - p~_k||^2; the task sets w_C (0 when there is none).
+  bool w_C_follows_trace_P = false;  // Remark 3: w_C scaled by tr(P0) / tr(P), capped at w_C
+  // J_U (eq. 12): w_U * ||u_k - u_{k-1}||^2.
+  double w_U = 0.0;
+  // Bounds (8c, 8d, 8e, 8f).
+  Eigen::Vector3d x_lower{-4.0, -4.0, -15.0};
+  Eigen::Vector3d x_upper{4.0, 4.0, 15.0};
+  double d_safe = 0.1;     // m
+  double v_min = -2.0;     // m/s
+  double v_max = 2.0;      // m/s
+  double p_min = -4.0;     // m
+  double p_max = 4.0;      // m
+  // How the constraints without a Ceres counterpart are weighted (penalty residuals).
+  double dynamics_weight = 1e4;     // on x_{k+1} - x_k - f dt (8b)
+  double d_safe_weight = 1e4;       // on (d_safe - ||p_k||)+ (8d)
+  // Solver.
+  int max_iterations = 1;       // per control step (1 = real-time iteration)
+  double max_solve_ms = 5.0;    // per control step, wall time cap
+  double initial_trust_region_radius = 1.0;
+};
+
+}  // namespace obsloc

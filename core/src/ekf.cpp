@@ -1,0 +1,55 @@
+// EKF prediction (eq. 3) and range update (eq. 4).
+#include "obsloc/ekf.hpp"
+
+#include "obsloc/angles.hpp"
+#include "obsloc/relative_model.hpp"
+
+namespace obsloc {
+
+RelativeEkf::RelativeEkf(const EkfParams& params) : params_(params) {
+  const double qv = params.velocity_std * params.velocity_std;
+  const double qr = params.yaw_rate_std * params.yaw_rate_std;
+  Q_ = Eigen::Matrix<double, 6, 1>(qv, qv, qr, qv, qv, qr).asDiagonal();
+  R_ = params.range_std * params.range_std;
+  reset(params.initial_state, params.P0_diag.asDiagonal());
+}
+
+void RelativeEkf::reset(const State& x, const Covariance& P) {
+  x_ = x;
+  x_[2] = wrap_angle(x_[2]);
+  P_ = P;
+}
+
+void RelativeEkf::predict(const Input& u, double dt) {
+  const Eigen::Matrix3d A = prediction_jacobian_state(x_, u, dt);
+  const Eigen::Matrix<double, 3, 6> B = prediction_jacobian_input(x_, u, dt);
+  x_ = predict_state(x_, u, dt);
+  x_[2] = wrap_angle(x_[2]);
+  P_ = A * P_ * A.transpose() + B * Q_ * B.transpose();
+  P_ = 0.5 * (P_ + P_.transpose());
+}
+
+RangeUpdate RelativeEkf::update_range(double range, double dh) {
+  RangeUpdate out;
+  const Eigen::RowVector3d H = range_jacobian(x_, dh);
+  if (H.isZero()) return out;  // co-located estimate: the range carries no direction
+  const double predicted = range_model(x_, dh);
+  out.innovation = range - predicted;
+  const double S = (H * P_ * H.transpose())(0, 0) + R_;
+  out.nis = out.innovation * out.innovation / S;
+  if (params_.gating && out.nis > params_.gate_chi2) {
+    out.gated = true;
+    return out;
+  }
+  const Eigen::Vector3d K = P_ * H.transpose() / S;
+  x_ += K * out.innovation;
+  x_[2] = wrap_angle(x_[2]);
+  // Joseph form keeps P symmetric positive definite under round-off.
+  const Eigen::Matrix3d IKH = Eigen::Matrix3d::Identity() - K * H;
+  P_ = IKH * P_ * IKH.transpose() + R_ * K * K.transpose();
+  P_ = 0.5 * (P_ + P_.transpose());
+  out.used = true;
+  return out;
+}
+
+}  // namespace obsloc

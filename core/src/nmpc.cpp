@@ -1,0 +1,268 @@
+// Receding-horizon NMPC on Ceres: problem set-up once, warm start, solve, fallback.
+#include "obsloc/nmpc.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <ceres/ceres.h>
+
+#include "obsloc/nmpc_costs.hpp"
+#include "obsloc/observability.hpp"
+#include "obsloc/task.hpp"
+
+namespace obsloc {
+namespace {
+
+Eigen::Vector4d clip(const Eigen::Vector4d& v, double lo, double hi) {
+  return v.cwiseMax(lo).cwiseMin(hi);
+}
+
+}  // namespace
+
+NmpcController::NmpcController(const NmpcParams& params, double control_dt)
+    : params_(params), control_dt_(control_dt) {
+  const auto n = static_cast<std::size_t>(params_.horizon);
+  x_.assign(n + 1, Eigen::Vector3d::Zero());
+  u_.assign(n, Eigen::Vector4d::Zero());
+  shifted_.assign(n, Eigen::Vector4d::Zero());
+  reference_.assign(n + 1, Eigen::Vector2d::Zero());
+  initial_guess();
+}
+
+NmpcController::~NmpcController() = default;
+
+// A non-degenerate first plan: u = 0 is a saddle of J_O (f_O and its gradient vanish), so
+// the robots start on crossing velocities at half speed.
+void NmpcController::initial_guess() {
+  const double v = 0.5 * params_.v_max;
+  for (std::size_t k = 0; k < u_.size(); ++k) u_[k] = Eigen::Vector4d(v, 0.0, 0.0, v);
+}
+
+void NmpcController::build_problem(bool with_task) {
+  ceres::Problem::Options options;
+  options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+  options.enable_fast_removal = false;
+  problem_ = std::make_unique<ceres::Problem>(options);
+  const int n = params_.horizon;
+  const NmpcParams& p = params_;
+
+  for (int k = 0; k <= n; ++k) problem_->AddParameterBlock(x_[k].data(), 3);
+  problem_->SetParameterBlockConstant(x_[0].data());  // 8c
+  for (int k = 0; k < n; ++k) {
+    problem_->AddParameterBlock(u_[k].data(), 4);
+    for (int i = 0; i < 4; ++i) {  // 8e
+      problem_->SetParameterLowerBound(u_[k].data(), i, p.v_min);
+      problem_->SetParameterUpperBound(u_[k].data(), i, p.v_max);
+    }
+  }
+  for (int k = 1; k <= n; ++k) {
+    for (int i = 0; i < 2; ++i) {  // 8f
+      problem_->SetParameterLowerBound(x_[k].data(), i, p.p_min);
+      problem_->SetParameterUpperBound(x_[k].data(), i, p.p_max);
+    }
+  }
+  for (int k = 0; k < n; ++k) {
+    problem_->AddResidualBlock(new DynamicsResidual(p.dt, p.dynamics_weight), nullptr,
+                               x_[k].data(), u_[k].data(), x_[k + 1].data());   // 8b
+    if (p.w_O > 0.0) {
+      problem_->AddResidualBlock(new ObservabilityResidual(p.a_O, p.eps_O, p.w_O), nullptr,
+                                 x_[k].data(), u_[k].data());                   // J_O
+    }
+    if (k > 0 && p.w_U > 0.0) {
+      problem_->AddResidualBlock(new SmoothingResidual(p.w_U), nullptr, u_[k - 1].data(),
+                                 u_[k].data());                                 // J_U
+    }
+  }
+  for (int k = 1; k <= n; ++k) {
+    if (with_task) {
+      problem_->AddResidualBlock(new TrackingResidual(&reference_[k], &sqrt_w_C_), nullptr,
+                                 x_[k].data());                                 // J_C
+    }
+    if (p.d_safe > 0.0 && p.d_safe_weight > 0.0) {
+      problem_->AddResidualBlock(new SafeDistanceResidual(p.d_safe, p.d_safe_weight), nullptr,
+                                 x_[k].data());                                 // 8d
+    }
+  }
+  task_active_ = with_task;
+  built_ = true;
+}
+
+// Moves the plan forward by one control interval: the new stage k starts control_dt later
+// than the old one, so its input is the old plan's input at that time (piecewise constant).
+void NmpcController::shift_plan() {
+  const double q = control_dt_ / params_.dt;  // stages per control step
+  const int n = params_.horizon;
+  for (int k = 0; k < n; ++k) {
+    const double pos = k + q;
+    const int lo = std::min(n - 1, static_cast<int>(std::floor(pos)));
+    const int hi = std::min(n - 1, lo + 1);
+    const double frac = std::min(1.0, pos - lo);
+    // The average of the old plan over the new stage's interval.
+    shifted_[k] = (1.0 - frac) * u_[lo] + frac * u_[hi];
+  }
+  for (int k = 0; k < n; ++k) u_[k] = clip(shifted_[k], params_.v_min, params_.v_max);
+}
+
+// States rolled out from x_0 with the current inputs (gaps closed), clipped to 8f so the
+// start is feasible for Ceres' bounds.
+void NmpcController::roll_out() {
+  const int n = params_.horizon;
+  for (int k = 0; k < n; ++k) {
+    const Eigen::Vector3d& x = x_[k];
+    const Eigen::Vector4d& v = u_[k];
+    const double c = std::cos(x[2]), s = std::sin(x[2]);
+    Eigen::Vector3d next = x;
+    next[0] += params_.dt * (c * v[2] - s * v[3] - v[0]);
+    next[1] += params_.dt * (s * v[2] + c * v[3] - v[1]);
+    next[0] = std::clamp(next[0], params_.p_min, params_.p_max);
+    next[1] = std::clamp(next[1], params_.p_min, params_.p_max);
+    x_[k + 1] = next;
+  }
+}
+
+void NmpcController::prepare(const ControllerInput& in) {
+  const bool with_task = in.task != nullptr && in.task->active();
+  if (!built_ || with_task != task_active_) build_problem(with_task);
+  // 8c: the initial state is the estimate saturated to [x_l, x_u].
+  x_[0] = in.estimate.cwiseMax(params_.x_lower).cwiseMin(params_.x_upper);
+  if (with_task) {
+    double w = in.task->weight();
+    if (params_.w_C_follows_trace_P) {
+      // Remark 3: full weight once tr(P) <= 1 m^2, less while the estimate is uncertain.
+      const double tr = in.covariance.trace();
+      if (tr > 1.0) w /= tr;
+    }
+    sqrt_w_C_ = std::sqrt(w);
+    for (int k = 0; k <= params_.horizon; ++k) reference_[k] = in.task->reference(in.t + k * params_.dt);
+  }
+}
+
+NmpcController::SolveReport NmpcController::solve() {
+  SolveReport report;
+  if (!x_[0].allFinite()) {
+    report.termination = "non-finite initial state";
+    return report;
+  }
+  ceres::Solver::Options options;
+  options.minimizer_type = ceres::TRUST_REGION;
+  options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  options.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
+  options.max_num_iterations = params_.max_iterations;
+  options.max_solver_time_in_seconds = params_.max_solve_ms * 1e-3;
+  options.initial_trust_region_radius = params_.initial_trust_region_radius;
+  options.num_threads = 1;
+  options.logging_type = ceres::SILENT;
+  options.minimizer_progress_to_stdout = false;
+  ceres::Solver::Summary summary;
+  const auto start = std::chrono::steady_clock::now();
+  ceres::Solve(options, problem_.get(), &summary);
+  report.solve_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  report.iterations = static_cast<int>(summary.iterations.size()) - 1;
+  report.termination = ceres::TerminationTypeToString(summary.termination_type);
+  report.cost = 2.0 * summary.final_cost;
+  report.ok = summary.termination_type != ceres::FAILURE &&
+              summary.termination_type != ceres::USER_FAILURE && std::isfinite(report.cost) &&
+              plan_is_finite();
+  if (!report.ok && summary.termination_type != ceres::FAILURE &&
+      summary.termination_type != ceres::USER_FAILURE) {
+    report.termination = "non-finite plan";
+  } else if (!report.ok) {
+    report.termination += ": " + summary.message;
+  }
+  return report;
+}
+
+bool NmpcController::plan_is_finite() const {
+  for (const auto& x : x_)
+    if (!x.allFinite()) return false;
+  for (const auto& u : u_)
+    if (!u.allFinite()) return false;
+  return true;
+}
+
+void NmpcController::set_plan(const std::vector<Eigen::Vector3d>& x,
+                              const std::vector<Eigen::Vector4d>& u) {
+  std::copy(x.begin(), x.end(), x_.begin());
+  std::copy(u.begin(), u.end(), u_.begin());
+}
+
+NmpcController::SolveReport NmpcController::solve_at(const ControllerInput& in) {
+  prepare(in);
+  roll_out();
+  return solve();
+}
+
+Input NmpcController::command(const ControllerInput& in, ControllerStatus& status) {
+  prepare(in);
+  if (in.step > 0) shift_plan();
+  roll_out();
+  const SolveReport report = solve();
+  status.solve_ms = report.solve_ms;
+  status.iterations = report.iterations;
+  status.termination = report.termination;
+  status.fallback = !report.ok;
+  if (!report.ok) {
+    // Fly the shifted previous plan, clipped to the bounds; the run goes on.
+    ++failures_;
+    for (std::size_t k = 0; k < u_.size(); ++k) {
+      u_[k] = shifted_[k].allFinite() ? clip(shifted_[k], params_.v_min, params_.v_max)
+                                      : Eigen::Vector4d::Zero();
+    }
+    if (x_[0].allFinite()) {
+      roll_out();
+    } else {
+      for (auto& x : x_) x.setZero();
+    }
+  }
+  status.solver_failures = failures_;
+  status.cost = plan_cost();
+  status.cost_observability = plan_observability_cost();
+  fill_violations(status);
+  const Eigen::Vector4d u0 = clip(u_[0], params_.v_min, params_.v_max);
+  status.f_O = in.estimate.allFinite() ? f_O(in.estimate, u0) : 0.0;
+  return to_input(u0);
+}
+
+double NmpcController::plan_cost() const {
+  double cost = 0.0;
+  if (problem_ && plan_is_finite()) {
+    problem_->Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+  }
+  return 2.0 * cost;
+}
+
+double NmpcController::plan_observability_cost() const {
+  double j = 0.0;
+  for (int k = 0; k < params_.horizon; ++k) {
+    const double r = params_.a_O / (std::abs(f_O(x_[k], u_[k])) + params_.eps_O);
+    j += params_.w_O * r * r;
+  }
+  return j;
+}
+
+void NmpcController::fill_violations(ControllerStatus& status) const {
+  double dyn = 0.0, dsafe = 0.0, pos = 0.0;
+  for (int k = 0; k < params_.horizon; ++k) {
+    const Eigen::Vector3d& x = x_[k];
+    const Eigen::Vector4d& v = u_[k];
+    const double c = std::cos(x[2]), s = std::sin(x[2]);
+    const Eigen::Vector3d f(c * v[2] - s * v[3] - v[0], s * v[2] + c * v[3] - v[1], 0.0);
+    dyn = std::max(dyn, (x_[k + 1] - x - f * params_.dt).cwiseAbs().maxCoeff());
+  }
+  for (int k = 1; k <= params_.horizon; ++k) {
+    const double d = x_[k].head<2>().norm();
+    dsafe = std::max(dsafe, params_.d_safe - d);
+    for (int i = 0; i < 2; ++i) {
+      pos = std::max({pos, x_[k][i] - params_.p_max, params_.p_min - x_[k][i]});
+    }
+  }
+  status.max_violation_dynamics = dyn;
+  status.max_violation_d_safe = std::max(0.0, dsafe);
+  status.max_violation_position = std::max(0.0, pos);
+}
+
+}  // namespace obsloc

@@ -1,0 +1,103 @@
+// Residuals and analytic Jacobians of the NMPC cost (eq. 8b, 8d, 10, 11, 12).
+#include "obsloc/nmpc_costs.hpp"
+
+#include <cmath>
+
+#include "obsloc/observability.hpp"
+#include "obsloc/relative_model.hpp"
+
+namespace obsloc {
+
+using RowMajor3x3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
+using RowMajor3x4 = Eigen::Matrix<double, 3, 4, Eigen::RowMajor>;
+
+DynamicsResidual::DynamicsResidual(double dt, double weight)
+    : dt_(dt), sqrt_w_(std::sqrt(weight)) {}
+
+bool DynamicsResidual::Evaluate(double const* const* p, double* r, double** J) const {
+  const Eigen::Map<const Eigen::Vector3d> x(p[0]);
+  const Eigen::Map<const Eigen::Vector4d> v(p[1]);
+  const Eigen::Map<const Eigen::Vector3d> x_next(p[2]);
+  const double c = std::cos(x[2]), s = std::sin(x[2]);
+  // Eq. 1 with zero yaw rates.
+  const Eigen::Vector3d f(c * v[2] - s * v[3] - v[0], s * v[2] + c * v[3] - v[1], 0.0);
+  Eigen::Map<Eigen::Vector3d>{r} = sqrt_w_ * (x_next - x - f * dt_);
+  if (J == nullptr) return true;
+  if (J[0] != nullptr) {
+    Eigen::Map<RowMajor3x3> j(J[0]);
+    j.setIdentity();
+    j(0, 2) += dt_ * (-s * v[2] - c * v[3]);  // -(I + df/dx dt)
+    j(1, 2) += dt_ * (c * v[2] - s * v[3]);
+    j *= -sqrt_w_;
+  }
+  if (J[1] != nullptr) {
+    Eigen::Map<RowMajor3x4> j(J[1]);
+    j << -1.0, 0.0, c, -s,
+         0.0, -1.0, s, c,
+         0.0, 0.0, 0.0, 0.0;
+    j *= -sqrt_w_ * dt_;
+  }
+  if (J[2] != nullptr) Eigen::Map<RowMajor3x3>{J[2]} = sqrt_w_ * RowMajor3x3::Identity();
+  return true;
+}
+
+ObservabilityResidual::ObservabilityResidual(double a_O, double eps_O, double w_O)
+    : a_O_(a_O), eps_O_(eps_O), sqrt_w_(std::sqrt(w_O)) {}
+
+bool ObservabilityResidual::Evaluate(double const* const* p, double* r, double** J) const {
+  const State x(p[0][0], p[0][1], p[0][2]);
+  const PlanarInput v(p[1][0], p[1][1], p[1][2], p[1][3]);
+  Eigen::Matrix<double, 1, 7> grad;
+  const double f = f_O(x, v, J != nullptr ? &grad : nullptr);
+  const double denom = std::abs(f) + eps_O_;
+  r[0] = sqrt_w_ * a_O_ / denom;
+  if (J == nullptr) return true;
+  const double sign = f > 0.0 ? 1.0 : (f < 0.0 ? -1.0 : 0.0);
+  const Eigen::Matrix<double, 1, 7> dr = -sqrt_w_ * a_O_ * sign / (denom * denom) * grad;
+  if (J[0] != nullptr) Eigen::Map<Eigen::RowVector3d>{J[0]} = dr.head<3>();
+  if (J[1] != nullptr) Eigen::Map<Eigen::RowVector4d>{J[1]} = dr.tail<4>();
+  return true;
+}
+
+TrackingResidual::TrackingResidual(const Eigen::Vector2d* reference, const double* sqrt_w_C)
+    : reference_(reference), sqrt_w_(sqrt_w_C) {}
+
+bool TrackingResidual::Evaluate(double const* const* p, double* r, double** J) const {
+  r[0] = *sqrt_w_ * (p[0][0] - (*reference_)[0]);
+  r[1] = *sqrt_w_ * (p[0][1] - (*reference_)[1]);
+  if (J != nullptr && J[0] != nullptr) {
+    double* j = J[0];  // 2 x 3, row-major
+    j[0] = *sqrt_w_; j[1] = 0.0; j[2] = 0.0;
+    j[3] = 0.0; j[4] = *sqrt_w_; j[5] = 0.0;
+  }
+  return true;
+}
+
+SmoothingResidual::SmoothingResidual(double w_U) : sqrt_w_(std::sqrt(w_U)) {}
+
+bool SmoothingResidual::Evaluate(double const* const* p, double* r, double** J) const {
+  for (int i = 0; i < 4; ++i) r[i] = sqrt_w_ * (p[1][i] - p[0][i]);
+  if (J == nullptr) return true;
+  using RowMajor4x4 = Eigen::Matrix<double, 4, 4, Eigen::RowMajor>;
+  if (J[0] != nullptr) Eigen::Map<RowMajor4x4>{J[0]} = -sqrt_w_ * RowMajor4x4::Identity();
+  if (J[1] != nullptr) Eigen::Map<RowMajor4x4>{J[1]} = sqrt_w_ * RowMajor4x4::Identity();
+  return true;
+}
+
+SafeDistanceResidual::SafeDistanceResidual(double d_safe, double weight)
+    : d_safe_(d_safe), sqrt_w_(std::sqrt(weight)) {}
+
+bool SafeDistanceResidual::Evaluate(double const* const* p, double* r, double** J) const {
+  const double d = std::hypot(p[0][0], p[0][1]);
+  const bool active = d < d_safe_;
+  r[0] = active ? sqrt_w_ * (d_safe_ - d) : 0.0;
+  if (J != nullptr && J[0] != nullptr) {
+    const bool has_direction = active && d > 1e-12;
+    J[0][0] = has_direction ? -sqrt_w_ * p[0][0] / d : 0.0;
+    J[0][1] = has_direction ? -sqrt_w_ * p[0][1] / d : 0.0;
+    J[0][2] = 0.0;
+  }
+  return true;
+}
+
+}  // namespace obsloc

@@ -1,0 +1,288 @@
+// The closed loop of one trial and its bookkeeping.
+#include "obsloc/trial.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <vector>
+
+#include "obsloc/angles.hpp"
+#include "obsloc/controller_factory.hpp"
+#include "obsloc/ekf.hpp"
+#include "obsloc/message_sink.hpp"
+#include "obsloc/simulator.hpp"
+#include "obsloc/task.hpp"
+#include "obsloc/version.hpp"
+
+#include "obsloc/controller_status_t.hpp"
+#include "obsloc/formation_reference_t.hpp"
+#include "obsloc/ground_truth_t.hpp"
+#include "obsloc/odometry_t.hpp"
+#include "obsloc/range_t.hpp"
+#include "obsloc/relative_estimate_t.hpp"
+#include "obsloc/trial_meta_t.hpp"
+#include "obsloc/velocity_command_t.hpp"
+
+namespace obsloc {
+namespace {
+
+std::int64_t to_utime(std::int64_t step, double dt) {
+  return std::llround(static_cast<double>(step) * dt * 1e6);
+}
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const auto lo = static_cast<std::size_t>(std::floor(pos));
+  const auto hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+void fill_pose(double out[4], const Pose& p) {
+  out[0] = p.x;
+  out[1] = p.y;
+  out[2] = p.yaw;
+  out[3] = p.height;
+}
+
+obsloc::ground_truth_t truth_message(std::int64_t utime, const Simulator& sim) {
+  obsloc::ground_truth_t m{};
+  m.utime = utime;
+  const State t = sim.relative_truth();
+  m.x = t[0];
+  m.y = t[1];
+  m.psi = t[2];
+  fill_pose(m.pose_i, sim.pose_i());
+  fill_pose(m.pose_j, sim.pose_j());
+  return m;
+}
+
+obsloc::relative_estimate_t estimate_message(std::int64_t utime, const RelativeEkf& ekf,
+                                             const RangeUpdate& update) {
+  obsloc::relative_estimate_t m{};
+  m.utime = utime;
+  m.x = ekf.state()[0];
+  m.y = ekf.state()[1];
+  m.psi = ekf.state()[2];
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) m.covariance[r][c] = ekf.covariance()(r, c);
+  m.range_used = update.used;
+  m.range_gated = update.gated;
+  m.innovation = update.innovation;
+  m.nis = update.nis;
+  m.hypotheses = 1;
+  return m;
+}
+
+obsloc::odometry_t odometry_message(std::int64_t utime, int robot, const Measurements& m) {
+  obsloc::odometry_t o{};
+  o.utime = utime;
+  o.robot = static_cast<std::int8_t>(robot);
+  const int base = robot == 0 ? kVix : kVjx;
+  o.vx = m.velocities[base];
+  o.vy = m.velocities[base + 1];
+  o.yaw_rate = m.velocities[base + 2];
+  o.height = robot == 0 ? m.height_i : m.height_j;
+  return o;
+}
+
+obsloc::controller_status_t status_message(std::int64_t utime, const std::string& name,
+                                           const ControllerStatus& s) {
+  obsloc::controller_status_t m{};
+  m.utime = utime;
+  m.controller = name;
+  m.solve_ms = s.solve_ms;
+  m.iterations = s.iterations;
+  m.cost = s.cost;
+  m.cost_observability = s.cost_observability;
+  m.f_O = s.f_O;
+  m.termination = s.termination;
+  m.fallback = s.fallback;
+  m.solver_failures = s.solver_failures;
+  m.max_violation_dynamics = s.max_violation_dynamics;
+  m.max_violation_d_safe = s.max_violation_d_safe;
+  m.max_violation_position = s.max_violation_position;
+  return m;
+}
+
+}  // namespace
+
+std::string obsloc_version() { return std::string(kObslocVersion) + " (" + kObslocGitRevision + ")"; }
+
+TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  const Config& cfg = loaded.config;
+  const double dt = cfg.trial.dt;
+  const int steps = cfg.trial.steps();
+
+  Simulator sim = [&] {
+    Simulator drawn(cfg.sim, spec.seed);
+    if (!spec.relative_yaw) return drawn;
+    Pose pi = drawn.pose_i(), pj = drawn.pose_j();
+    pi.yaw = 0.0;
+    pj.yaw = *spec.relative_yaw;
+    return Simulator(cfg.sim, pi, pj, spec.seed);
+  }();
+  RelativeEkf ekf(cfg.ekf);
+  const Task task(cfg.task);
+  std::unique_ptr<Controller> controller = make_controller(spec.controller, cfg, spec.seed);
+  MessageSink sink(spec.log_path, spec.lcm_url);
+
+  obsloc::trial_meta_t meta{};
+  meta.utime = 0;
+  meta.controller = controller->name();
+  meta.seed = static_cast<std::int64_t>(spec.seed);
+  meta.trial = spec.trial_index;
+  meta.scenario = cfg.task.scenario;
+  meta.obsloc_version = obsloc_version();
+  meta.config_yaml = loaded.yaml;
+  sink.emit("TRIAL_META", 0, meta);
+
+  std::vector<double> times;
+  std::vector<Eigen::Vector3d> errors;
+  times.reserve(static_cast<std::size_t>(steps) + 1);
+  errors.reserve(static_cast<std::size_t>(steps) + 1);
+  std::vector<double> solve_ms;
+  TrialResult result;
+  result.controller = controller->name();
+  result.seed = spec.seed;
+  result.trial_index = spec.trial_index;
+  result.min_distance = sim.relative_truth().head<2>().norm();
+  double iterations_sum = 0.0;
+  double track_sq[2] = {0.0, 0.0};
+  int track_n[2] = {0, 0};
+
+  auto record = [&](std::int64_t step, const RangeUpdate& update) {
+    const std::int64_t utime = to_utime(step, dt);
+    sink.emit("GROUND_TRUTH", utime, truth_message(utime, sim));
+    sink.emit("RELATIVE_ESTIMATE", utime, estimate_message(utime, ekf, update));
+    const State truth = sim.relative_truth();
+    Eigen::Vector3d e = ekf.state() - truth;
+    e[2] = wrap_angle(e[2]);
+    times.push_back(static_cast<double>(step) * dt);
+    errors.push_back(e);
+    result.min_distance = std::min(result.min_distance, truth.head<2>().norm());
+  };
+  record(0, RangeUpdate{});
+
+  ControllerStatus status;
+  for (std::int64_t k = 0; k < steps; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    const std::int64_t utime = to_utime(k, dt);
+    ControllerInput in;
+    in.step = k;
+    in.t = t;
+    in.estimate = ekf.state();
+    in.covariance = ekf.covariance();
+    in.task = task.active() ? &task : nullptr;
+    const Input u = controller->command(in, status);
+
+    obsloc::velocity_command_t cmd{};
+    cmd.utime = utime;
+    cmd.vi[0] = u[kVix];
+    cmd.vi[1] = u[kViy];
+    cmd.ri = u[kRi];
+    cmd.vj[0] = u[kVjx];
+    cmd.vj[1] = u[kVjy];
+    cmd.rj = u[kRj];
+    sink.emit("VELOCITY_COMMAND", utime, cmd);
+    sink.emit("CONTROLLER_STATUS", utime, status_message(utime, controller->name(), status));
+    if (task.active()) {
+      obsloc::formation_reference_t ref{};
+      ref.utime = utime;
+      const Eigen::Vector2d p_ref = task.reference(t);
+      ref.x = p_ref[0];
+      ref.y = p_ref[1];
+      ref.weight = task.weight();
+      sink.emit("FORMATION_REFERENCE", utime, ref);
+      const double e2 = (sim.relative_truth().head<2>() - p_ref).squaredNorm();
+      const int phase = t < cfg.task.circle_start ? 0 : 1;
+      track_sq[phase] += e2;
+      ++track_n[phase];
+    }
+    result.max_abs_input =
+        std::max({result.max_abs_input, std::abs(u[kVix]), std::abs(u[kViy]),
+                  std::abs(u[kVjx]), std::abs(u[kVjy])});
+    if (controller->name() == "nmpc") solve_ms.push_back(status.solve_ms);
+    iterations_sum += status.iterations;
+    result.max_violation_dynamics = std::max(result.max_violation_dynamics, status.max_violation_dynamics);
+    result.max_violation_d_safe = std::max(result.max_violation_d_safe, status.max_violation_d_safe);
+    result.max_violation_position = std::max(result.max_violation_position, status.max_violation_position);
+
+    const Measurements m = sim.step(u);
+    const std::int64_t utime_next = to_utime(k + 1, dt);
+    sink.emit("ODOMETRY_I", utime_next, odometry_message(utime_next, 0, m));
+    sink.emit("ODOMETRY_J", utime_next, odometry_message(utime_next, 1, m));
+    ekf.predict(m.velocities, dt);
+    RangeUpdate update;
+    if (m.has_range) {
+      obsloc::range_t r{};
+      r.utime = utime_next;
+      r.from_robot = 0;
+      r.to_robot = 1;
+      r.range = m.range;
+      sink.emit("RANGE", utime_next, r);
+      update = ekf.update_range(m.range, m.height_j - m.height_i);
+    }
+    record(k + 1, update);
+  }
+  sink.finish();
+
+  result.metrics = compute_metrics(times, errors, cfg.metrics);
+  result.solver_failures = status.solver_failures;
+  result.iterations_mean = steps > 0 ? iterations_sum / steps : 0.0;
+  if (!solve_ms.empty()) {
+    result.solve_ms = SolveStats{percentile(solve_ms, 0.5), percentile(solve_ms, 0.99),
+                                 *std::max_element(solve_ms.begin(), solve_ms.end())};
+  }
+  if (task.active()) {
+    if (track_n[0] > 0) result.tracking_rmse_before = std::sqrt(track_sq[0] / track_n[0]);
+    if (track_n[1] > 0) result.tracking_rmse_after = std::sqrt(track_sq[1] / track_n[1]);
+  }
+  result.wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  return result;
+}
+
+nlohmann::ordered_json to_json(const TrialResult& r) {
+  using json = nlohmann::ordered_json;
+  auto opt = [](const std::optional<double>& v) { return v ? json(*v) : json(nullptr); };
+  const char* axes[3] = {"x", "y", "psi"};
+  json t_conv = json::object(), rmse = json::object();
+  for (int a = 0; a < 3; ++a) {
+    t_conv[axes[a]] = opt(r.metrics.axis[a].t_conv);
+    rmse[axes[a]] = r.metrics.axis[a].rmse_last;
+  }
+  json j;
+  j["controller"] = r.controller;
+  j["seed"] = r.seed;
+  j["trial"] = r.trial_index;
+  j["t_conv"] = t_conv;
+  j["rmse_last5"] = rmse;
+  j["converged"] = r.metrics.converged_all();
+  j["min_distance"] = r.min_distance;
+  j["max_abs_input"] = r.max_abs_input;
+  if (r.solve_ms) {
+    j["solve_ms"] = json::object();
+    j["solve_ms"]["median"] = r.solve_ms->median;
+    j["solve_ms"]["p99"] = r.solve_ms->p99;
+    j["solve_ms"]["max"] = r.solve_ms->max;
+  } else {
+    j["solve_ms"] = json::object();
+    for (const char* k : {"median", "p99", "max"}) j["solve_ms"][k] = nullptr;
+  }
+  j["solver_failures"] = r.solver_failures;
+  j["iterations_mean"] = r.iterations_mean;
+  j["max_violation"] = json::object();
+  j["max_violation"]["dynamics"] = r.max_violation_dynamics;
+  j["max_violation"]["d_safe"] = r.max_violation_d_safe;
+  j["max_violation"]["position"] = r.max_violation_position;
+  j["tracking_rmse"] = json::object();
+  j["tracking_rmse"]["before"] = opt(r.tracking_rmse_before);
+  j["tracking_rmse"]["after"] = opt(r.tracking_rmse_after);
+  j["wall_s"] = r.wall_s;
+  return j;
+}
+
+}  // namespace obsloc

@@ -1,0 +1,3 @@
+#include <gtest/gtest.h>
+#include "obsloc/observability.hpp"
+TEST(Model, Compiles) { SUCCEED(); }
