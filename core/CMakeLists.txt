@@ -11,6 +11,7 @@ add_library(obsloc_core STATIC
   src/config.cpp
   src/controller_factory.cpp
   src/ekf.cpp
+  src/ekf_bank.cpp
   src/message_sink.cpp
   src/metrics.cpp
   src/nmpc.cpp

@@ -1,7 +1,18 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
-add_executable(obsloc_tests
-  test_model.cpp
-)
-target_link_libraries(obsloc_tests PRIVATE obsloc_core GTest::gtest_main fmt::fmt obsloc_warnings)
-gtest_discover_tests(obsloc_tests DISCOVERY_TIMEOUT 60)
+# Every tests/test_*.cpp is part of the GoogleTest suite.
+file(GLOB OBSLOC_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(obsloc_tests ${OBSLOC_TEST_SOURCES})
+target_link_libraries(obsloc_tests PRIVATE obsloc_core GTest::gtest_main GTest::gmock fmt::fmt obsloc_warnings)
+target_compile_definitions(obsloc_tests PRIVATE
+  OBSLOC_CLI="$<TARGET_FILE:obsloc>"
+  OBSLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(obsloc_tests obsloc)
+gtest_discover_tests(obsloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+# The Python suites (analysis, CLI end-to-end) run with the project venv's pytest.
+set(OBSLOC_PYTEST ${OBSLOC_VENV}/bin/python -m pytest -q -p no:cacheprovider)
+add_test(NAME pytest COMMAND ${OBSLOC_PYTEST} ${CMAKE_CURRENT_SOURCE_DIR}/python
+         WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+set_tests_properties(pytest PROPERTIES TIMEOUT 900 ENVIRONMENT
+  "OBSLOC_BUILD_DIR=${CMAKE_BINARY_DIR};OBSLOC_LCMTYPES_PYTHON=${OBSLOC_LCMTYPES_PYTHON_DIR}")

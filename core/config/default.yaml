@@ -29,6 +29,16 @@ ekf:
   gating: false        # Mahalanobis gate on ranges (off in the paper)
   gate_chi2: 10.83     # NIS threshold: chi-square(1) at 99.9 %
 
+estimator:
+  kind: bank           # bank: a Gaussian-sum bank of the EKF above, against the mirror
+                       #   ambiguity (obsloc's fix); single: the paper's one EKF from
+                       #   ekf.initial_state with P0
+  bearings: 8          # bank: hypotheses around the first range circle ...
+  yaws: 4              # ... times relative-yaw hypotheses
+  prune_log_ratio: -12.0  # bank: drop hypotheses this far below the best (log likelihood)
+  nis_cap: 25.0        # bank: cap on one range's NIS in the weights (outlier tolerance)
+  merge_distance: 0.3  # bank: merge hypotheses closer than this (m, rad)
+
 random:
   v_max: 2.0     # m/s, per-axis velocity uniform in [-v_max, v_max]
   period: 1.0    # s between velocity changes
@@ -52,7 +62,7 @@ nmpc:
   d_safe_weight: 10000.0     # penalty on (d_safe - ||p||)+ (8d)
   max_iterations: 1          # Ceres iterations per control step (1 = real-time iteration)
   max_solve_ms: 5.0          # wall-time cap per control step
-  initial_trust_region_radius: 1.0
+  initial_trust_region_radius: 10000.0
 
 task:
   scenario: localize      # localize (J_C = 0, section 4.2) | formation (section 4.3)

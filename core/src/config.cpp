@@ -217,6 +217,13 @@ Config read_config(const Reader& r) {
   c.ekf.gating = r.boolean("ekf.gating");
   c.ekf.gate_chi2 = r.positive("ekf.gate_chi2", 1e6);
 
+  c.estimator.kind = r.choice("estimator.kind", {"bank", "single"});
+  c.estimator.bearings = r.integer("estimator.bearings", 1, 64);
+  c.estimator.yaws = r.integer("estimator.yaws", 1, 64);
+  c.estimator.prune_log_ratio = r.number("estimator.prune_log_ratio", -1e6, -1e-3);
+  c.estimator.nis_cap = r.positive("estimator.nis_cap", 1e9);
+  c.estimator.merge_distance = r.number("estimator.merge_distance", 0.0, 100.0);
+
   c.random.v_max = r.number("random.v_max", 0.0, 100.0);
   c.random.period = r.positive("random.period", 1e6);
 

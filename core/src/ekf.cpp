@@ -36,6 +36,7 @@ RangeUpdate RelativeEkf::update_range(double range, double dh) {
   const double predicted = range_model(x_, dh);
   out.innovation = range - predicted;
   const double S = (H * P_ * H.transpose())(0, 0) + R_;
+  out.innovation_variance = S;
   out.nis = out.innovation * out.innovation / S;
   if (params_.gating && out.nis > params_.gate_chi2) {
     out.gated = true;

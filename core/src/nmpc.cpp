@@ -162,6 +162,10 @@ NmpcController::SolveReport NmpcController::solve() {
   report.solve_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   report.iterations = static_cast<int>(summary.iterations.size()) - 1;
+  report.preprocessor_ms = 1e3 * summary.preprocessor_time_in_seconds;
+  report.residual_ms = 1e3 * summary.residual_evaluation_time_in_seconds;
+  report.jacobian_ms = 1e3 * summary.jacobian_evaluation_time_in_seconds;
+  report.linear_solver_ms = 1e3 * summary.linear_solver_time_in_seconds;
   report.termination = ceres::TerminationTypeToString(summary.termination_type);
   report.cost = 2.0 * summary.final_cost;
   report.ok = summary.termination_type != ceres::FAILURE &&
@@ -173,6 +177,7 @@ NmpcController::SolveReport NmpcController::solve() {
   } else if (!report.ok) {
     report.termination += ": " + summary.message;
   }
+  last_report_ = report;
   return report;
 }
 

@@ -8,7 +8,7 @@
 
 #include "obsloc/angles.hpp"
 #include "obsloc/controller_factory.hpp"
-#include "obsloc/ekf.hpp"
+#include "obsloc/estimator.hpp"
 #include "obsloc/message_sink.hpp"
 #include "obsloc/simulator.hpp"
 #include "obsloc/task.hpp"
@@ -58,7 +58,7 @@ obsloc::ground_truth_t truth_message(std::int64_t utime, const Simulator& sim) {
   return m;
 }
 
-obsloc::relative_estimate_t estimate_message(std::int64_t utime, const RelativeEkf& ekf,
+obsloc::relative_estimate_t estimate_message(std::int64_t utime, const RelativeEstimator& ekf,
                                              const RangeUpdate& update) {
   obsloc::relative_estimate_t m{};
   m.utime = utime;
@@ -71,7 +71,7 @@ obsloc::relative_estimate_t estimate_message(std::int64_t utime, const RelativeE
   m.range_gated = update.gated;
   m.innovation = update.innovation;
   m.nis = update.nis;
-  m.hypotheses = 1;
+  m.hypotheses = ekf.hypotheses();
   return m;
 }
 
@@ -124,7 +124,8 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
     pj.yaw = *spec.relative_yaw;
     return Simulator(cfg.sim, pi, pj, spec.seed);
   }();
-  RelativeEkf ekf(cfg.ekf);
+  const std::unique_ptr<RelativeEstimator> estimator = make_estimator(cfg.estimator, cfg.ekf);
+  RelativeEstimator& ekf = *estimator;
   const Task task(cfg.task);
   std::unique_ptr<Controller> controller = make_controller(spec.controller, cfg, spec.seed);
   MessageSink sink(spec.log_path, spec.lcm_url);

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "obsloc/ekf.hpp"
+#include "obsloc/estimator.hpp"
 #include "obsloc/metrics.hpp"
 #include "obsloc/nmpc_params.hpp"
 #include "obsloc/random_controller.hpp"
@@ -27,6 +28,7 @@ struct Config {
   TrialParams trial;
   SimParams sim;
   EkfParams ekf;
+  EstimatorParams estimator;
   RandomParams random;
   NmpcParams nmpc;
   TaskParams task;

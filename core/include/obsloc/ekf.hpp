@@ -23,6 +23,7 @@ struct RangeUpdate {
   bool used = false;        // the update was applied
   bool gated = false;       // rejected by the Mahalanobis gate
   double innovation = 0.0;  // d - h(x_prior), m
+  double innovation_variance = 0.0;  // S = H P H^T + R, m^2
   double nis = 0.0;         // innovation^2 / S
 };
 

@@ -50,7 +50,11 @@ class NmpcController : public Controller {
     double cost = 0.0;         // J at the returned plan
     bool ok = false;           // finite plan, no solver failure
     std::string termination;   // Ceres' termination type, or why it failed
+    // Where Ceres spent the time (ms): preprocessing, residual and Jacobian evaluation,
+    // the linear solver.
+    double preprocessor_ms = 0.0, residual_ms = 0.0, jacobian_ms = 0.0, linear_solver_ms = 0.0;
   };
+  const SolveReport& last_report() const { return last_report_; }
   // Replaces the plan (x_0..x_N, u_0..u_{N-1}); x_0 is overwritten by the next solve.
   void set_plan(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen::Vector4d>& u);
   // Solves from the current plan as it is (no shift): x_0 = sat(in.estimate).
@@ -77,6 +81,7 @@ class NmpcController : public Controller {
   bool built_ = false;
   bool task_active_ = false;
   int failures_ = 0;
+  SolveReport last_report_;
 };
 
 }  // namespace obsloc

@@ -30,7 +30,7 @@ struct NmpcParams {
   // Solver.
   int max_iterations = 1;       // per control step (1 = real-time iteration)
   double max_solve_ms = 5.0;    // per control step, wall time cap
-  double initial_trust_region_radius = 1.0;
+  double initial_trust_region_radius = 1e4;
 };
 
 }  // namespace obsloc

@@ -17,6 +17,17 @@ double f_O(const State& x, const PlanarInput& v);
 // f_O and its gradient with respect to z = [x, y, psi, v_i^x, v_i^y, v_j^x, v_j^y].
 double f_O(const State& x, const PlanarInput& v, Eigen::Matrix<double, 1, 7>* gradient);
 
+// x as jets of its own scalar type with unit derivatives along each coordinate.
+template <typename T>
+Eigen::Matrix<ceres::Jet<T, 3>, 3, 1> seed(const Eigen::Matrix<T, 3, 1>& x) {
+  Eigen::Matrix<ceres::Jet<T, 3>, 3, 1> xj;
+  for (int i = 0; i < 3; ++i) {
+    xj[i].a = x[i];
+    xj[i].v[i] = constant<T>(1.0);
+  }
+  return xj;
+}
+
 // Eq. 5 building block: the K-th Lie derivative L_f^K h of a measurement function h along
 // the relative dynamics f (eq. 1) with the input held constant. H is a functor
 // `template <typename T> T operator()(const Eigen::Matrix<T, 3, 1>& x) const`.
@@ -25,10 +36,8 @@ template <int K>
 struct LieDerivative {
   template <typename T, typename H>
   static T eval(const H& h, const Eigen::Matrix<T, 3, 1>& x, const Input& u) {
-    using J = ceres::Jet<T, 3>;
-    Eigen::Matrix<J, 3, 1> xj;
-    for (int i = 0; i < 3; ++i) xj[i] = J(x[i], i);
-    const J previous = LieDerivative<K - 1>::eval(h, xj, u);  // L^{K-1} h and its gradient
+    const Eigen::Matrix<ceres::Jet<T, 3>, 3, 1> xj = seed(x);
+    const ceres::Jet<T, 3> previous = LieDerivative<K - 1>::eval(h, xj, u);  // L^{K-1} h and its gradient
     const Eigen::Matrix<T, 3, 1> f = relative_dynamics(x, u);
     T out = previous.v[0] * f[0];
     for (int i = 1; i < 3; ++i) out += previous.v[i] * f[i];
@@ -47,10 +56,7 @@ struct LieDerivative<0> {
 // Gradient of L_f^K h at x.
 template <int K, typename H>
 Eigen::RowVector3d lie_derivative_gradient(const H& h, const State& x, const Input& u) {
-  using J = ceres::Jet<double, 3>;
-  Eigen::Matrix<J, 3, 1> xj;
-  for (int i = 0; i < 3; ++i) xj[i] = J(x[i], i);
-  const J l = LieDerivative<K>::eval(h, xj, u);
+  const ceres::Jet<double, 3> l = LieDerivative<K>::eval(h, seed(x), u);
   return l.v.transpose();
 }
 
@@ -69,7 +75,7 @@ Eigen::Matrix3d observability_matrix(const H& h, const State& x, const Input& u)
 struct HalfSquaredRange {
   template <typename T>
   T operator()(const Eigen::Matrix<T, 3, 1>& x) const {
-    return T(0.5) * (x[0] * x[0] + x[1] * x[1]);
+    return constant<T>(0.5) * (x[0] * x[0] + x[1] * x[1]);
   }
 };
 

@@ -5,25 +5,58 @@
 #include <cmath>
 
 #include <Eigen/Core>
+#include <ceres/jet.h>
 
 #include "obsloc/types.hpp"
 
 namespace obsloc {
 
+// A constant of scalar type T: T itself for double, and for (nested) Ceres jets a jet with
+// that value and zero derivatives. Ceres' jets take only their own scalar type, so
+// constants must be lifted level by level when jets are nested (observability.hpp).
+template <typename T>
+struct ScalarConstant {
+  static T make(double c) { return T(c); }
+};
+template <typename T, int N>
+struct ScalarConstant<ceres::Jet<T, N>> {
+  static ceres::Jet<T, N> make(double c) {
+    ceres::Jet<T, N> j;  // default: zero derivatives
+    j.a = ScalarConstant<T>::make(c);
+    return j;
+  }
+};
+template <typename T>
+T constant(double c) {
+  return ScalarConstant<T>::make(c);
+}
+
+// sqrt that also works on jets nested three deep (Ceres' own lifts double constants with
+// T(1.0), which nested jets do not accept).
+inline double nested_sqrt(double x) { return std::sqrt(x); }
+template <typename T, int N>
+ceres::Jet<T, N> nested_sqrt(const ceres::Jet<T, N>& f) {
+  ceres::Jet<T, N> r;
+  r.a = nested_sqrt(f.a);
+  const T k = constant<T>(0.5) / r.a;  // d sqrt(a) = da / (2 sqrt(a))
+  for (int i = 0; i < N; ++i) r.v[i] = f.v[i] * k;
+  return r;
+}
+
 // Eq. 1 with yaw rates kept: xdot = f(x, u) =
 //   [ c(psi) vjx - s(psi) vjy - vix + ri*y,  s(psi) vjx + c(psi) vjy - viy - ri*x,  rj - ri ].
 // Templated on the scalar so that Ceres jets can differentiate it (observability.hpp).
-template <typename T, typename U>
-Eigen::Matrix<T, 3, 1> relative_dynamics(const Eigen::Matrix<T, 3, 1>& x,
-                                         const Eigen::Matrix<U, 6, 1>& u) {
+template <typename T>
+Eigen::Matrix<T, 3, 1> relative_dynamics(const Eigen::Matrix<T, 3, 1>& x, const Input& u) {
   using std::cos;
   using std::sin;
   const T c = cos(x[2]);
   const T s = sin(x[2]);
+  auto k = [&](int i) { return constant<T>(static_cast<double>(u[i])); };
   Eigen::Matrix<T, 3, 1> xdot;
-  xdot[0] = c * u[kVjx] - s * u[kVjy] - u[kVix] + u[kRi] * x[1];
-  xdot[1] = s * u[kVjx] + c * u[kVjy] - u[kViy] - u[kRi] * x[0];
-  xdot[2] = T(u[kRj] - u[kRi]);
+  xdot[0] = c * k(kVjx) - s * k(kVjy) - k(kVix) + k(kRi) * x[1];
+  xdot[1] = s * k(kVjx) + c * k(kVjy) - k(kViy) - k(kRi) * x[0];
+  xdot[2] = k(kRj) - k(kRi);
   return xdot;
 }
 
@@ -40,8 +73,7 @@ Eigen::Matrix<double, 3, 6> prediction_jacobian_input(const State& x, const Inpu
 // Eq. 2: d = sqrt(x^2 + y^2 + dh^2), dh = h_j - h_i the height difference.
 template <typename T>
 T range_model(const Eigen::Matrix<T, 3, 1>& x, double dh) {
-  using std::sqrt;
-  return sqrt(x[0] * x[0] + x[1] * x[1] + T(dh * dh));
+  return nested_sqrt(x[0] * x[0] + x[1] * x[1] + constant<T>(dh * dh));
 }
 
 // H = dd/dx = [x/d, y/d, 0]; zero where d = 0 (the range says nothing there).

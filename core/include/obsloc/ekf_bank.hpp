@@ -1,0 +1,55 @@
+// A bank of relative EKFs (a Gaussian-sum filter) against the discrete ambiguities of
+// range-only localization: at the first range the bank starts one EKF per (bearing, yaw)
+// hypothesis on the range circle, weights each by its range likelihood, prunes the unlikely
+// and merges the coincident, and reports the most likely one.
+#pragma once
+
+#include <vector>
+
+#include "obsloc/ekf.hpp"
+#include "obsloc/estimator.hpp"
+
+namespace obsloc {
+
+class EkfBank final : public RelativeEstimator {
+ public:
+  EkfBank(const EstimatorParams& params, const EkfParams& ekf);
+
+  void predict(const Input& u_measured, double dt) override;
+  RangeUpdate update_range(double range, double dh) override;
+  const State& state() const override;
+  const Covariance& covariance() const override;
+  int hypotheses() const override { return started_ ? static_cast<int>(filters_.size()) : 1; }
+
+  // Log-weights of the live hypotheses (max = 0), for tests and logs.
+  const std::vector<double>& log_weights() const { return log_weights_; }
+
+ private:
+  void start(double range, double dh);
+  void prune_and_merge();
+
+  EstimatorParams params_;
+  EkfParams ekf_params_;
+  RelativeEkf prior_;  // before the first range: the configured initial estimate
+  bool started_ = false;
+  std::vector<RelativeEkf> filters_;
+  std::vector<double> log_weights_;
+  std::size_t best_ = 0;
+  long updates_ = 0;
+};
+
+// The single-EKF estimator of the paper, behind the same interface.
+class SingleEkf final : public RelativeEstimator {
+ public:
+  explicit SingleEkf(const EkfParams& ekf) : ekf_(ekf) {}
+  void predict(const Input& u, double dt) override { ekf_.predict(u, dt); }
+  RangeUpdate update_range(double range, double dh) override { return ekf_.update_range(range, dh); }
+  const State& state() const override { return ekf_.state(); }
+  const Covariance& covariance() const override { return ekf_.covariance(); }
+  int hypotheses() const override { return 1; }
+
+ private:
+  RelativeEkf ekf_;
+};
+
+}  // namespace obsloc

@@ -1,0 +1,35 @@
+// What every relative estimator offers the trial runner, the nodes and replay: a
+// prediction from both robots' measured motion and an update from one range.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "obsloc/ekf.hpp"
+#include "obsloc/types.hpp"
+
+namespace obsloc {
+
+class RelativeEstimator {
+ public:
+  virtual ~RelativeEstimator() = default;
+  virtual void predict(const Input& u_measured, double dt) = 0;
+  virtual RangeUpdate update_range(double range, double dh) = 0;
+  virtual const State& state() const = 0;
+  virtual const Covariance& covariance() const = 0;
+  virtual int hypotheses() const = 0;  // live hypotheses (1 for a single EKF)
+};
+
+struct EstimatorParams {
+  std::string kind = "bank";  // "single": the paper's EKF from ekf.initial_state; "bank"
+  int bearings = 8;           // bank: initial hypotheses around the first range circle
+  int yaws = 4;               // bank: initial relative-yaw hypotheses per bearing
+  double prune_log_ratio = -12.0;  // drop a hypothesis this far below the best (log weight)
+  double nis_cap = 25.0;      // a single range's weight update is capped at this NIS
+  double merge_distance = 0.3;     // m and rad: hypotheses this close are merged
+};
+
+std::unique_ptr<RelativeEstimator> make_estimator(const EstimatorParams& estimator,
+                                                  const EkfParams& ekf);
+
+}  // namespace obsloc

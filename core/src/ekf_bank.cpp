@@ -1,0 +1,126 @@
+// Gaussian-sum bank of EKFs: start, weight, prune, merge.
+#include "obsloc/ekf_bank.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "obsloc/angles.hpp"
+#include "obsloc/relative_model.hpp"
+
+namespace obsloc {
+
+std::unique_ptr<RelativeEstimator> make_estimator(const EstimatorParams& estimator,
+                                                  const EkfParams& ekf) {
+  if (estimator.kind == "single") return std::make_unique<SingleEkf>(ekf);
+  if (estimator.kind == "bank") return std::make_unique<EkfBank>(estimator, ekf);
+  throw std::invalid_argument("unknown estimator kind '" + estimator.kind + "'");
+}
+
+EkfBank::EkfBank(const EstimatorParams& params, const EkfParams& ekf)
+    : params_(params), ekf_params_(ekf), prior_(ekf) {
+  const auto n = static_cast<std::size_t>(params.bearings * params.yaws);
+  filters_.reserve(n);
+  log_weights_.reserve(n);
+}
+
+void EkfBank::start(double range, double dh) {
+  const double r = std::sqrt(std::max(0.0, range * range - dh * dh));
+  const double bearing_std = kPi / params_.bearings;  // half the spacing
+  const double yaw_std = kPi / params_.yaws;
+  const double radial_std = std::max(3.0 * ekf_params_.range_std, 0.2);
+  const double tangential_std = std::max(0.5, r * bearing_std);
+  for (int b = 0; b < params_.bearings; ++b) {
+    const double theta = 2.0 * kPi * b / params_.bearings;
+    const Eigen::Vector2d radial(std::cos(theta), std::sin(theta));
+    const Eigen::Vector2d tangential(-radial[1], radial[0]);
+    Eigen::Matrix2d Pp = radial_std * radial_std * radial * radial.transpose() +
+                         tangential_std * tangential_std * tangential * tangential.transpose();
+    for (int y = 0; y < params_.yaws; ++y) {
+      State x0;
+      x0 << r * radial, wrap_angle(-kPi + 2.0 * kPi * (y + 0.5) / params_.yaws);
+      Covariance P0 = Covariance::Zero();
+      P0.topLeftCorner<2, 2>() = Pp;
+      P0(2, 2) = yaw_std * yaw_std;
+      RelativeEkf f(ekf_params_);
+      f.reset(x0, P0);
+      filters_.push_back(f);
+      log_weights_.push_back(0.0);
+    }
+  }
+  started_ = true;
+}
+
+void EkfBank::predict(const Input& u, double dt) {
+  if (!started_) {
+    prior_.predict(u, dt);
+    return;
+  }
+  for (auto& f : filters_) f.predict(u, dt);
+}
+
+RangeUpdate EkfBank::update_range(double range, double dh) {
+  if (!started_) start(range, dh);
+  RangeUpdate best_update;
+  double max_lw = -1e300;
+  for (std::size_t m = 0; m < filters_.size(); ++m) {
+    const RangeUpdate u = filters_[m].update_range(range, dh);
+    // Range likelihood of hypothesis m: N(innovation; 0, S); the NIS is capped so that one
+    // outlier cannot kill the right hypothesis.
+    if (u.used || u.gated) {
+      const double nis = std::min(u.nis, params_.nis_cap);
+      log_weights_[m] += -0.5 * (nis + std::log(u.innovation_variance));
+    }
+    if (m == 0 || log_weights_[m] > max_lw) max_lw = log_weights_[m];
+  }
+  for (double& lw : log_weights_) lw -= max_lw;
+  ++updates_;
+  prune_and_merge();
+  best_ = static_cast<std::size_t>(
+      std::max_element(log_weights_.begin(), log_weights_.end()) - log_weights_.begin());
+  // Report the best hypothesis' own innovation statistics.
+  const Eigen::RowVector3d H = range_jacobian(filters_[best_].state(), dh);
+  best_update.used = true;
+  best_update.innovation = range - range_model(filters_[best_].state(), dh);
+  best_update.innovation_variance = (H * filters_[best_].covariance() * H.transpose())(0, 0) +
+                                    ekf_params_.range_std * ekf_params_.range_std;
+  best_update.nis =
+      best_update.innovation * best_update.innovation / best_update.innovation_variance;
+  return best_update;
+}
+
+void EkfBank::prune_and_merge() {
+  std::size_t keep = 0;
+  for (std::size_t m = 0; m < filters_.size(); ++m) {
+    bool drop = log_weights_[m] < params_.prune_log_ratio;
+    if (!drop && updates_ % 10 == 0) {
+      // Merge into an earlier kept hypothesis that has converged to the same place.
+      for (std::size_t k = 0; k < keep; ++k) {
+        Eigen::Vector3d d = filters_[k].state() - filters_[m].state();
+        d[2] = wrap_angle(d[2]);
+        if (d.cwiseAbs().maxCoeff() < params_.merge_distance) {
+          log_weights_[k] = std::max(log_weights_[k], log_weights_[m]);
+          drop = true;
+          break;
+        }
+      }
+    }
+    if (!drop) {
+      if (keep != m) {
+        filters_[keep] = filters_[m];
+        log_weights_[keep] = log_weights_[m];
+      }
+      ++keep;
+    }
+  }
+  filters_.erase(filters_.begin() + static_cast<std::ptrdiff_t>(keep), filters_.end());
+  log_weights_.resize(keep);
+}
+
+const State& EkfBank::state() const { return started_ ? filters_[best_].state() : prior_.state(); }
+
+const Covariance& EkfBank::covariance() const {
+  return started_ ? filters_[best_].covariance() : prior_.covariance();
+}
+
+}  // namespace obsloc
