@@ -26,7 +26,7 @@ void RelativeEkf::predict(const Input& u, double dt) {
   x_ = predict_state(x_, u, dt);
   x_[2] = wrap_angle(x_[2]);
   P_ = A * P_ * A.transpose() + B * Q_ * B.transpose();
-  P_ = 0.5 * (P_ + P_.transpose());
+  P_ = (0.5 * (P_ + P_.transpose())).eval();  // eval: no aliasing
 }
 
 RangeUpdate RelativeEkf::update_range(double range, double dh) {
@@ -48,7 +48,7 @@ RangeUpdate RelativeEkf::update_range(double range, double dh) {
   // Joseph form keeps P symmetric positive definite under round-off.
   const Eigen::Matrix3d IKH = Eigen::Matrix3d::Identity() - K * H;
   P_ = IKH * P_ * IKH.transpose() + R_ * K * K.transpose();
-  P_ = 0.5 * (P_ + P_.transpose());
+  P_ = (0.5 * (P_ + P_.transpose())).eval();  // eval: no aliasing
   out.used = true;
   return out;
 }

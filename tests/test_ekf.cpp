@@ -1,0 +1,181 @@
+// The relative EKF (eq. 3-4) and the EKF bank.
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+
+#include "obsloc/angles.hpp"
+#include "obsloc/config.hpp"
+#include "obsloc/ekf.hpp"
+#include "obsloc/ekf_bank.hpp"
+#include "obsloc/random_controller.hpp"
+#include "obsloc/simulator.hpp"
+
+namespace obsloc {
+namespace {
+
+Config default_config() { return load_config(std::nullopt).config; }
+
+// Flies the random baseline (an exciting motion) and feeds the estimator.
+struct Flight {
+  Simulator sim;
+  RandomController controller;
+  Flight(const Config& c, std::uint64_t seed)
+      : sim(c.sim, seed), controller(c.random, c.trial.dt, seed) {}
+  Measurements step(std::int64_t k) {
+    ControllerStatus status;
+    ControllerInput in;
+    in.step = k;
+    return sim.step(controller.command(in, status));
+  }
+};
+
+Eigen::Vector3d error_of(const State& est, const State& truth) {
+  Eigen::Vector3d e = est - truth;
+  e[2] = wrap_angle(e[2]);
+  return e;
+}
+
+TEST(Ekf, ConvergesFromAWrongStartOnNoiseFreeExcitingMotion) {
+  Config c = default_config();
+  c.sim.velocity_noise_std = c.sim.yaw_rate_noise_std = c.sim.range_noise_std = 0.0;
+  for (std::uint64_t seed : {1, 2, 3, 4, 5}) {
+    Flight f(c, seed);
+    EkfParams p = c.ekf;
+    RelativeEkf ekf(p);
+    const State truth0 = f.sim.relative_truth();
+    ekf.reset(truth0 + State(1.0, -1.0, 0.3), Eigen::Vector3d(2.0, 2.0, 0.2).asDiagonal());
+    const Eigen::Vector3d e0 = error_of(ekf.state(), truth0);
+    for (int k = 0; k < 4000; ++k) {
+      const Measurements m = f.step(k);
+      ekf.predict(m.velocities, c.trial.dt);
+      ekf.update_range(m.range, m.height_j - m.height_i);
+    }
+    const Eigen::Vector3d e = error_of(ekf.state(), f.sim.relative_truth());
+    EXPECT_LT(e.head<2>().norm(), 0.03 * e0.head<2>().norm()) << "seed " << seed;
+    EXPECT_LT(std::abs(e[2]), 0.03) << "seed " << seed;
+  }
+}
+
+// NEES of a filter whose noise model matches the simulator, started from a draw of its own
+// prior: the mean over 50 runs must sit in the chi-square(3 * 50) 95 % band.
+TEST(Ekf, NeesOverFiftySeededRunsIsInsideTheChiSquareBand) {
+  Config c = default_config();
+  const int runs = 50, steps = 1500;
+  const Eigen::Vector3d p0(0.05, 0.05, 0.01);
+  std::vector<double> mean_nees(steps, 0.0);
+  for (int r = 0; r < runs; ++r) {
+    Flight f(c, 1000 + r);
+    RelativeEkf ekf(c.ekf);
+    Rng rng(5000 + r);
+    const State truth0 = f.sim.relative_truth();
+    const State start = truth0 + State(rng.normal(std::sqrt(p0[0])), rng.normal(std::sqrt(p0[1])),
+                                       rng.normal(std::sqrt(p0[2])));
+    ekf.reset(start, p0.asDiagonal());
+    for (int k = 0; k < steps; ++k) {
+      const Measurements m = f.step(k);
+      ekf.predict(m.velocities, c.trial.dt);
+      ekf.update_range(m.range, m.height_j - m.height_i);
+      const Eigen::Vector3d e = error_of(ekf.state(), f.sim.relative_truth());
+      mean_nees[k] += e.dot(ekf.covariance().inverse() * e) / runs;
+    }
+  }
+  // chi-square(150) 2.5 % and 97.5 % quantiles, divided by the 50 runs.
+  const double lo = 117.98 / runs, hi = 185.80 / runs;
+  int inside = 0;
+  double time_mean = 0.0;
+  for (double v : mean_nees) {
+    inside += (v >= lo && v <= hi) ? 1 : 0;
+    time_mean += v / steps;
+  }
+  EXPECT_GE(static_cast<double>(inside) / steps, 0.85) << "time-averaged NEES " << time_mean;
+  EXPECT_GT(time_mean, lo);
+  EXPECT_LT(time_mean, hi);
+}
+
+TEST(Ekf, CovarianceStaysSymmetricPositiveDefiniteOverLongRuns) {
+  Config c = default_config();
+  Flight f(c, 42);
+  RelativeEkf ekf(c.ekf);
+  double worst_asymmetry = 0.0, smallest_eigenvalue = 1e300;
+  for (int k = 0; k < 100000; ++k) {  // 1000 s
+    const Measurements m = f.step(k);
+    ekf.predict(m.velocities, c.trial.dt);
+    ekf.update_range(m.range, m.height_j - m.height_i);
+    const Covariance& P = ekf.covariance();
+    worst_asymmetry = std::max(worst_asymmetry, (P - P.transpose()).cwiseAbs().maxCoeff());
+    if (k % 100 == 0) {
+      smallest_eigenvalue = std::min(
+          smallest_eigenvalue, Eigen::SelfAdjointEigenSolver<Covariance>(P).eigenvalues().minCoeff());
+    }
+    ASSERT_TRUE(P.allFinite()) << "step " << k;
+  }
+  EXPECT_EQ(worst_asymmetry, 0.0);
+  EXPECT_GT(smallest_eigenvalue, 0.0);
+}
+
+TEST(Ekf, YawStaysWrappedUnderYawRates) {
+  Config c = default_config();
+  RelativeEkf ekf(c.ekf);
+  ekf.reset(State(1.0, 1.0, 3.0), Covariance::Identity());
+  Input u = Input::Zero();
+  u[kRj] = 2.0;
+  for (int k = 0; k < 1000; ++k) {
+    ekf.predict(u, 0.01);
+    ASSERT_GE(ekf.state()[2], -kPi);
+    ASSERT_LT(ekf.state()[2], kPi);
+  }
+  EXPECT_NEAR(ekf.state()[2], wrap_angle(3.0 + 20.0), 1e-9);
+}
+
+TEST(Ekf, MahalanobisGateRejectsAnOutlierOnlyWhenEnabled) {
+  Config c = default_config();
+  EkfParams p = c.ekf;
+  p.gating = true;
+  RelativeEkf gated(p), open(c.ekf);
+  const Covariance P0 = Eigen::Vector3d(0.05, 0.05, 0.01).asDiagonal();
+  gated.reset(State(3.0, 0.0, 0.0), P0);
+  open.reset(State(3.0, 0.0, 0.0), P0);
+  const RangeUpdate g = gated.update_range(8.0, 0.0);  // 5 m too long: NLOS-like
+  const RangeUpdate o = open.update_range(8.0, 0.0);
+  EXPECT_TRUE(g.gated);
+  EXPECT_FALSE(g.used);
+  EXPECT_EQ(gated.state(), State(3.0, 0.0, 0.0));
+  EXPECT_TRUE(o.used);
+  EXPECT_GT(open.state()[0], 3.5);
+  const RangeUpdate ok = gated.update_range(3.05, 0.0);  // a plausible range passes
+  EXPECT_TRUE(ok.used);
+}
+
+// The paper's single EKF from zero can lock onto a wrong solution; the bank must not.
+TEST(EkfBank, ConvergesFromTheZeroPriorOverSeeds) {
+  Config c = default_config();
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    Flight f(c, seed);
+    EkfBank bank(c.estimator, c.ekf);
+    int max_hypotheses = 0;
+    for (int k = 0; k < 2000; ++k) {  // 20 s
+      const Measurements m = f.step(k);
+      bank.predict(m.velocities, c.trial.dt);
+      bank.update_range(m.range, m.height_j - m.height_i);
+      max_hypotheses = std::max(max_hypotheses, bank.hypotheses());
+    }
+    const Eigen::Vector3d e = error_of(bank.state(), f.sim.relative_truth());
+    EXPECT_LT(e.head<2>().norm(), 0.5) << "seed " << seed;
+    EXPECT_LT(std::abs(e[2]), 0.25) << "seed " << seed;
+    EXPECT_EQ(max_hypotheses, c.estimator.bearings * c.estimator.yaws);
+    EXPECT_LT(bank.hypotheses(), max_hypotheses) << "pruning never happened, seed " << seed;
+  }
+}
+
+TEST(EkfBank, StartsOnTheFirstRangeCircle) {
+  Config c = default_config();
+  EkfBank bank(c.estimator, c.ekf);
+  EXPECT_EQ(bank.state(), c.ekf.initial_state);  // before any range: the prior
+  bank.update_range(2.5, 0.0);
+  EXPECT_NEAR(bank.state().head<2>().norm(), 2.5, 0.05);
+  EXPECT_EQ(bank.hypotheses(), c.estimator.bearings * c.estimator.yaws);
+}
+
+}  // namespace
+}  // namespace obsloc
