@@ -59,7 +59,9 @@ nmpc:
   p_min: -4.0        # m, 8f
   p_max: 4.0
   dynamics_weight: 10000.0   # penalty on the multiple-shooting gaps (8b)
-  d_safe_weight: 10000.0     # penalty on (d_safe - ||p||)+ (8d)
+  d_safe_weight: 1000000.0     # penalty on (d_safe - ||p||)+ (8d)
+  input_bound_weight: 0.0    # 8e: 0 = Ceres bounds alone; > 0 = hinge penalty inside wider bounds
+  input_bound_margin: 0.05   # m/s, how much wider the Ceres bounds are then
   max_iterations: 1          # Ceres iterations per control step (1 = real-time iteration)
   max_solve_ms: 5.0          # wall-time cap per control step
   initial_trust_region_radius: 10000.0

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 
 #include <ceres/ceres.h>
 
@@ -52,9 +53,14 @@ void NmpcController::build_problem(bool with_task) {
   problem_->SetParameterBlockConstant(x_[0].data());  // 8c
   for (int k = 0; k < n; ++k) {
     problem_->AddParameterBlock(u_[k].data(), 4);
+    const double margin = p.input_bound_weight > 0.0 ? p.input_bound_margin : 0.0;
     for (int i = 0; i < 4; ++i) {  // 8e
-      problem_->SetParameterLowerBound(u_[k].data(), i, p.v_min);
-      problem_->SetParameterUpperBound(u_[k].data(), i, p.v_max);
+      problem_->SetParameterLowerBound(u_[k].data(), i, p.v_min - margin);
+      problem_->SetParameterUpperBound(u_[k].data(), i, p.v_max + margin);
+    }
+    if (p.input_bound_weight > 0.0) {
+      problem_->AddResidualBlock(new InputBoundResidual(p.v_min, p.v_max, p.input_bound_weight),
+                                 nullptr, u_[k].data());
     }
   }
   for (int k = 1; k <= n; ++k) {
@@ -75,13 +81,20 @@ void NmpcController::build_problem(bool with_task) {
                                  u_[k].data());                                 // J_U
     }
   }
+  // 8d holds at the stage points; between two of them the relative position moves on a
+  // chord of up to |v_rel|max dt, which dips inside the circle by at most its sagitta, so the
+  // plan keeps that much more distance.
+  const double half_chord = 0.5 * p.dt * 2.0 * std::sqrt(2.0) * std::max(std::abs(p.v_min), std::abs(p.v_max));
+  const double d_plan = p.d_safe + (half_chord < p.d_safe
+                                        ? p.d_safe - std::sqrt(p.d_safe * p.d_safe - half_chord * half_chord)
+                                        : p.d_safe);
   for (int k = 1; k <= n; ++k) {
     if (with_task) {
       problem_->AddResidualBlock(new TrackingResidual(&reference_[k], &sqrt_w_C_), nullptr,
                                  x_[k].data());                                 // J_C
     }
     if (p.d_safe > 0.0 && p.d_safe_weight > 0.0) {
-      problem_->AddResidualBlock(new SafeDistanceResidual(p.d_safe, p.d_safe_weight), nullptr,
+      problem_->AddResidualBlock(new SafeDistanceResidual(d_plan, p.d_safe_weight), nullptr,
                                  x_[k].data());                                 // 8d
     }
   }
@@ -154,8 +167,8 @@ NmpcController::SolveReport NmpcController::solve() {
   options.max_solver_time_in_seconds = params_.max_solve_ms * 1e-3;
   options.initial_trust_region_radius = params_.initial_trust_region_radius;
   options.num_threads = 1;
-  options.logging_type = ceres::SILENT;
-  options.minimizer_progress_to_stdout = false;
+  options.logging_type = std::getenv("OBSLOC_CERES_PROGRESS") ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
+  options.minimizer_progress_to_stdout = std::getenv("OBSLOC_CERES_PROGRESS") != nullptr;
   ceres::Solver::Summary summary;
   const auto start = std::chrono::steady_clock::now();
   ceres::Solve(options, problem_.get(), &summary);

@@ -10,6 +10,7 @@
 #include "obsloc/controller_factory.hpp"
 #include "obsloc/estimator.hpp"
 #include "obsloc/message_sink.hpp"
+#include "obsloc/messages.hpp"
 #include "obsloc/simulator.hpp"
 #include "obsloc/task.hpp"
 #include "obsloc/version.hpp"
@@ -37,73 +38,6 @@ double percentile(std::vector<double> v, double q) {
   const auto lo = static_cast<std::size_t>(std::floor(pos));
   const auto hi = std::min(lo + 1, v.size() - 1);
   return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
-
-void fill_pose(double out[4], const Pose& p) {
-  out[0] = p.x;
-  out[1] = p.y;
-  out[2] = p.yaw;
-  out[3] = p.height;
-}
-
-obsloc::ground_truth_t truth_message(std::int64_t utime, const Simulator& sim) {
-  obsloc::ground_truth_t m{};
-  m.utime = utime;
-  const State t = sim.relative_truth();
-  m.x = t[0];
-  m.y = t[1];
-  m.psi = t[2];
-  fill_pose(m.pose_i, sim.pose_i());
-  fill_pose(m.pose_j, sim.pose_j());
-  return m;
-}
-
-obsloc::relative_estimate_t estimate_message(std::int64_t utime, const RelativeEstimator& ekf,
-                                             const RangeUpdate& update) {
-  obsloc::relative_estimate_t m{};
-  m.utime = utime;
-  m.x = ekf.state()[0];
-  m.y = ekf.state()[1];
-  m.psi = ekf.state()[2];
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) m.covariance[r][c] = ekf.covariance()(r, c);
-  m.range_used = update.used;
-  m.range_gated = update.gated;
-  m.innovation = update.innovation;
-  m.nis = update.nis;
-  m.hypotheses = ekf.hypotheses();
-  return m;
-}
-
-obsloc::odometry_t odometry_message(std::int64_t utime, int robot, const Measurements& m) {
-  obsloc::odometry_t o{};
-  o.utime = utime;
-  o.robot = static_cast<std::int8_t>(robot);
-  const int base = robot == 0 ? kVix : kVjx;
-  o.vx = m.velocities[base];
-  o.vy = m.velocities[base + 1];
-  o.yaw_rate = m.velocities[base + 2];
-  o.height = robot == 0 ? m.height_i : m.height_j;
-  return o;
-}
-
-obsloc::controller_status_t status_message(std::int64_t utime, const std::string& name,
-                                           const ControllerStatus& s) {
-  obsloc::controller_status_t m{};
-  m.utime = utime;
-  m.controller = name;
-  m.solve_ms = s.solve_ms;
-  m.iterations = s.iterations;
-  m.cost = s.cost;
-  m.cost_observability = s.cost_observability;
-  m.f_O = s.f_O;
-  m.termination = s.termination;
-  m.fallback = s.fallback;
-  m.solver_failures = s.solver_failures;
-  m.max_violation_dynamics = s.max_violation_dynamics;
-  m.max_violation_d_safe = s.max_violation_d_safe;
-  m.max_violation_position = s.max_violation_position;
-  return m;
 }
 
 }  // namespace

@@ -58,6 +58,18 @@ class SmoothingResidual final : public ceres::SizedCostFunction<4, 4, 4> {
   double sqrt_w_;
 };
 
+// 8e as a penalty: sqrt(w) (u - v_max)+ and sqrt(w) (v_min - u)+ per component.
+// Parameters: u_k.
+class InputBoundResidual final : public ceres::SizedCostFunction<4, 4> {
+ public:
+  InputBoundResidual(double v_min, double v_max, double weight);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  double v_min_, v_max_, sqrt_w_;
+};
+
 // 8d as a penalty: sqrt(w) max(0, d_safe - ||p_k||). Parameters: x_k.
 class SafeDistanceResidual final : public ceres::SizedCostFunction<1, 3> {
  public:

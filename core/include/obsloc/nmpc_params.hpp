@@ -26,7 +26,11 @@ struct NmpcParams {
   double p_max = 4.0;      // m
   // How the constraints without a Ceres counterpart are weighted (penalty residuals).
   double dynamics_weight = 1e4;     // on x_{k+1} - x_k - f dt (8b)
-  double d_safe_weight = 1e4;       // on (d_safe - ||p_k||)+ (8d)
+  double d_safe_weight = 1e6;       // on (d_safe - ||p_k||)+ (8d)
+  // 8e: 0 = Ceres bounds at [v_min, v_max] alone; > 0 = a hinge penalty of this weight at
+  // [v_min, v_max] inside Ceres bounds widened by input_bound_margin.
+  double input_bound_weight = 0.0;
+  double input_bound_margin = 0.05;  // m/s
   // Solver.
   int max_iterations = 1;       // per control step (1 = real-time iteration)
   double max_solve_ms = 5.0;    // per control step, wall time cap

@@ -1,0 +1,241 @@
+// The observability-maximizing NMPC (paper section 3).
+#include <gtest/gtest.h>
+
+
+#include "obsloc/config.hpp"
+#include "obsloc/nmpc.hpp"
+#include "obsloc/nmpc_costs.hpp"
+#include "obsloc/observability.hpp"
+#include "obsloc/random_controller.hpp"
+#include "obsloc/simulator.hpp"
+#include "obsloc/task.hpp"
+#include "obsloc/trial.hpp"
+
+namespace obsloc {
+namespace {
+
+Config default_config() { return load_config(std::nullopt).config; }
+
+// Central differences of the residuals against the analytic Jacobians, block by block.
+void expect_jacobians_match(const ceres::CostFunction& f, std::vector<std::vector<double>> params,
+                            const char* what) {
+  const int m = f.num_residuals();
+  std::vector<double*> ptrs;
+  for (auto& p : params) ptrs.push_back(p.data());
+  std::vector<std::vector<double>> jac;
+  std::vector<double*> jptrs;
+  for (auto& p : params) jac.emplace_back(p.size() * static_cast<std::size_t>(m));
+  for (auto& j : jac) jptrs.push_back(j.data());
+  std::vector<double> r(static_cast<std::size_t>(m)), rp(r), rm(r);
+  ASSERT_TRUE(f.Evaluate(ptrs.data(), r.data(), jptrs.data()));
+  const double h = 1e-7;
+  for (std::size_t b = 0; b < params.size(); ++b) {
+    for (std::size_t c = 0; c < params[b].size(); ++c) {
+      const double keep = params[b][c];
+      params[b][c] = keep + h;
+      f.Evaluate(ptrs.data(), rp.data(), nullptr);
+      params[b][c] = keep - h;
+      f.Evaluate(ptrs.data(), rm.data(), nullptr);
+      params[b][c] = keep;
+      for (int i = 0; i < m; ++i) {
+        const double num = (rp[static_cast<std::size_t>(i)] - rm[static_cast<std::size_t>(i)]) / (2 * h);
+        const double ana = jac[b][static_cast<std::size_t>(i) * params[b].size() + c];
+        EXPECT_NEAR(ana, num, 1e-5 * std::max(1.0, std::abs(num)))
+            << what << ": block " << b << " residual " << i << " column " << c;
+      }
+    }
+  }
+}
+
+TEST(NmpcCosts, AnalyticJacobiansMatchNumericDifferentiation) {
+  Rng rng(3);
+  for (int trial = 0; trial < 20; ++trial) {
+    auto r = [&](double lo, double hi) { return rng.uniform(lo, hi); };
+    std::vector<double> x{r(-3, 3), r(-3, 3), r(-3, 3)}, u{r(-2, 2), r(-2, 2), r(-2, 2), r(-2, 2)};
+    std::vector<double> x1{r(-3, 3), r(-3, 3), r(-3, 3)}, u1{r(-2, 2), r(-2, 2), r(-2, 2), r(-2, 2)};
+    expect_jacobians_match(DynamicsResidual(0.02, 1e4), {x, u, x1}, "8b");
+    expect_jacobians_match(ObservabilityResidual(0.021, 0.001, 1.0), {x, u}, "J_O");
+    const Eigen::Vector2d ref(1.0, 1.0);
+    const double w = std::sqrt(2.0);
+    expect_jacobians_match(TrackingResidual(&ref, &w), {x}, "J_C");
+    expect_jacobians_match(SmoothingResidual(0.5), {u, u1}, "J_U");
+    std::vector<double> close{0.03, -0.05, 0.2};
+    expect_jacobians_match(SafeDistanceResidual(0.1, 1e4), {close}, "8d");
+  }
+}
+
+TEST(NmpcCosts, ObservabilityResidualUsesTheAbsoluteValue) {
+  ObservabilityResidual r(0.021, 0.001, 1.0);
+  const State x(1.0, 0.5, 0.3);
+  PlanarInput v(1.0, 0.2, -0.3, 1.1);
+  const double fo = f_O(x, v);
+  ASSERT_GT(std::abs(fo), 0.1);
+  // Swapping the sign of f_O (mirror the relative position) leaves the residual unchanged.
+  const State mirrored(-1.0, -0.5, 0.3);
+  ASSERT_NEAR(f_O(mirrored, v), -fo, 1e-12);
+  double res_a, res_b;
+  const double* pa[2] = {x.data(), v.data()};
+  const double* pb[2] = {mirrored.data(), v.data()};
+  r.Evaluate(pa, &res_a, nullptr);
+  r.Evaluate(pb, &res_b, nullptr);
+  EXPECT_NEAR(res_a, 0.021 / (std::abs(fo) + 0.001), 1e-15);
+  EXPECT_DOUBLE_EQ(res_a, res_b);
+}
+
+// A closed loop where the controller sees the true relative state (no estimator), to test
+// the controller alone.
+struct TruthLoop {
+  Config c;
+  Simulator sim;
+  Task task;
+  TruthLoop(const Config& config, const Pose& pi, const Pose& pj)
+      : c(config), sim(config.sim, pi, pj, 1), task(config.task) {}
+  template <typename F>
+  void run(Controller& ctrl, int steps, F&& each) {
+    ControllerStatus status;
+    for (int k = 0; k < steps; ++k) {
+      ControllerInput in;
+      in.step = k;
+      in.t = k * c.trial.dt;
+      in.estimate = sim.relative_truth();
+      in.covariance = Covariance::Identity() * 1e-3;
+      in.task = task.active() ? &task : nullptr;
+      const Input u = ctrl.command(in, status);
+      each(k, in, u, status);
+      sim.step(u);
+    }
+  }
+};
+
+Pose pose(double x, double y, double yaw) { return Pose{x, y, yaw, 1.0}; }
+
+TEST(Nmpc, WithoutObservabilityItTracksAConstantFormation) {
+  Config c = default_config();
+  c.nmpc.w_O = 0.0;
+  c.task.scenario = "formation";
+  c.task.circle_start = 1e9;
+  TruthLoop loop(c, pose(0, 0, 0), pose(2.5, -1.5, 0.8));
+  NmpcController ctrl(c.nmpc, c.trial.dt);
+  loop.run(ctrl, 600, [](int, const ControllerInput&, const Input&, const ControllerStatus&) {});
+  const State x = loop.sim.relative_truth();
+  EXPECT_LT((x.head<2>() - c.task.formation).norm(), 0.05) << x.transpose();
+}
+
+TEST(Nmpc, InputBoundsAreNeverExceeded) {
+  Config c = default_config();
+  TrialSpec spec;
+  spec.controller = "nmpc";
+  spec.seed = 4;
+  LoadedConfig l = load_config_text("trial:\n  duration: 10.0\n", "test");
+  const TrialResult r = run_trial(l, spec);
+  EXPECT_LE(r.max_abs_input, c.nmpc.v_max);
+  EXPECT_GT(r.max_abs_input, 0.5 * c.nmpc.v_max);  // it does fly
+  EXPECT_EQ(r.max_violation_position, 0.0);       // 8f holds as parameter bounds
+}
+
+// What the NMPC optimizes is J_O (eq. 10), a penalty on the least observable instants:
+// along the flown motion its per-step value must be far below the random baseline's, and
+// near-unobservable instants (|f_O| < 0.05) rarer. (The mean |f_O| is not the target: the
+// random baseline reaches higher peaks and also crosses zero at every reversal.)
+TEST(Nmpc, FlownObservabilityBeatsTheRandomBaseline) {
+  const Config c = default_config();
+  double j_o[2] = {0.0, 0.0};
+  int weak[2] = {0, 0};
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    const Simulator start(c.sim, seed);
+    for (int which = 0; which < 2; ++which) {
+      TruthLoop loop(c, start.pose_i(), start.pose_j());
+      NmpcController nmpc(c.nmpc, c.trial.dt);
+      RandomController random(c.random, c.trial.dt, seed);
+      Controller& ctrl = which == 0 ? static_cast<Controller&>(nmpc) : random;
+      loop.run(ctrl, 1000, [&](int, const ControllerInput& in, const Input& u, const ControllerStatus&) {
+        const double f = std::abs(f_O(in.estimate, to_planar(u)));
+        const double r = c.nmpc.a_O / (f + c.nmpc.eps_O);
+        j_o[which] += c.nmpc.w_O * r * r;
+        weak[which] += f < 0.05 ? 1 : 0;
+      });
+    }
+  }
+  EXPECT_LT(j_o[0], j_o[1] / 5.0) << "J_O nmpc " << j_o[0] << " random " << j_o[1];
+  EXPECT_LT(weak[0], weak[1]) << "weak instants nmpc " << weak[0] << " random " << weak[1];
+}
+
+TEST(Nmpc, SafeDistanceHoldsFromAStartPointTwoMetresApart) {
+  Config c = default_config();
+  for (double yaw : {0.0, 1.7, -2.5}) {
+    TruthLoop loop(c, pose(0, 0, 0), pose(0.2, 0.0, yaw));
+    NmpcController ctrl(c.nmpc, c.trial.dt);
+    double min_d = 1e9;
+    loop.run(ctrl, 1000, [&](int, const ControllerInput& in, const Input&, const ControllerStatus&) {
+      min_d = std::min(min_d, in.estimate.head<2>().norm());
+    });
+    EXPECT_GE(min_d, c.nmpc.d_safe) << "relative yaw " << yaw;
+  }
+}
+
+// One warm-started iteration (the shifted previous plan) must reach a plan at least as
+// good as five iterations from the cold initial guess, at the same states.
+TEST(Nmpc, WarmStartCutsIterations) {
+  Config c = default_config();
+  const Simulator start(c.sim, 2);
+  TruthLoop loop(c, start.pose_i(), start.pose_j());
+  NmpcController warm(c.nmpc, c.trial.dt);  // one iteration per step
+  NmpcParams cold_params = c.nmpc;
+  cold_params.max_iterations = 5;
+  int better = 0, compared = 0;
+  loop.run(warm, 80, [&](int k, const ControllerInput& in, const Input&, const ControllerStatus& s) {
+    if (k < 20) return;  // past the start-up
+    NmpcController cold(cold_params, c.trial.dt);
+    ControllerStatus cs;
+    ControllerInput first = in;
+    first.step = 0;
+    cold.command(first, cs);
+    ++compared;
+    better += s.cost <= cs.cost ? 1 : 0;
+  });
+  EXPECT_GE(better, compared * 9 / 10) << better << " of " << compared;
+}
+
+TEST(Nmpc, FailedSolveFallsBackAndTheRunCompletes) {
+  const Config c = default_config();
+  NmpcController ctrl(c.nmpc, c.trial.dt);
+  ControllerStatus status;
+  Input previous = Input::Zero();
+  for (int k = 0; k < 100; ++k) {
+    ControllerInput in;
+    in.step = k;
+    in.t = k * c.trial.dt;
+    in.estimate = State(2.0, 1.0, 0.5);
+    const bool poisoned = k >= 40 && k < 46;
+    if (poisoned) in.estimate[0] = std::nan("");
+    const Input u = ctrl.command(in, status);
+    ASSERT_TRUE(u.allFinite()) << "step " << k;
+    ASSERT_LE(u.cwiseAbs().maxCoeff(), c.nmpc.v_max);
+    EXPECT_EQ(status.fallback, poisoned) << "step " << k;
+    if (poisoned) {
+      EXPECT_FALSE(status.termination.empty());
+    }
+    previous = u;
+  }
+  EXPECT_EQ(status.solver_failures, 6);
+  EXPECT_GT(previous.cwiseAbs().maxCoeff(), 0.1);  // it recovered and flies again
+}
+
+// The paper's example trial: robot i's yaw 0, robot j's 1.7 rad. Seed 1 is documented in
+// the README as obsloc's example; the estimator and the controller must converge on x, y, psi.
+TEST(Nmpc, PaperExampleConvergesOnAllThreeAxes) {
+  TrialSpec spec;
+  spec.controller = "nmpc";
+  spec.seed = 1;
+  spec.relative_yaw = 1.7;
+  const TrialResult r = run_trial(load_config(std::nullopt), spec);
+  EXPECT_TRUE(r.metrics.converged_all());
+  for (int a = 0; a < 3; ++a) {
+    ASSERT_TRUE(r.metrics.axis[a].t_conv.has_value()) << "axis " << a;
+    EXPECT_LT(*r.metrics.axis[a].t_conv, 20.0) << "axis " << a;
+  }
+  EXPECT_EQ(r.solver_failures, 0);
+}
+
+}  // namespace
+}  // namespace obsloc
