@@ -12,12 +12,17 @@ add_library(obsloc_core STATIC
   src/controller_factory.cpp
   src/ekf.cpp
   src/ekf_bank.cpp
+  src/estimator_runner.cpp
+  src/flight_log.cpp
+  src/live_nodes.cpp
   src/message_sink.cpp
+  src/messages.cpp
   src/metrics.cpp
   src/nmpc.cpp
   src/nmpc_costs.cpp
   src/observability.cpp
   src/random_controller.cpp
+  src/replay.cpp
   src/relative_model.cpp
   src/rng.cpp
   src/simulator.cpp

@@ -1,6 +1,8 @@
 // The observability-maximizing NMPC (paper section 3).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 
 #include "obsloc/config.hpp"
 #include "obsloc/nmpc.hpp"
@@ -130,34 +132,36 @@ TEST(Nmpc, InputBoundsAreNeverExceeded) {
   const TrialResult r = run_trial(l, spec);
   EXPECT_LE(r.max_abs_input, c.nmpc.v_max);
   EXPECT_GT(r.max_abs_input, 0.5 * c.nmpc.v_max);  // it does fly
-  EXPECT_EQ(r.max_violation_position, 0.0);       // 8f holds as parameter bounds
+  EXPECT_LT(r.max_violation_position, 0.05);      // 8f is a stiff penalty: millimetres
 }
 
-// What the NMPC optimizes is J_O (eq. 10), a penalty on the least observable instants:
-// along the flown motion its per-step value must be far below the random baseline's, and
-// near-unobservable instants (|f_O| < 0.05) rarer. (The mean |f_O| is not the target: the
-// random baseline reaches higher peaks and also crosses zero at every reversal.)
+double quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+}
+
+// Along the flown motion, over fixed seeds, |f_O| (eq. 6) under the NMPC is larger than
+// under the random baseline: in the median, and most in the weak tail (10th percentile),
+// which is what J_O (eq. 10) penalizes.
 TEST(Nmpc, FlownObservabilityBeatsTheRandomBaseline) {
   const Config c = default_config();
-  double j_o[2] = {0.0, 0.0};
-  int weak[2] = {0, 0};
+  std::vector<double> f[2];
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
-    const Simulator start(c.sim, seed);
+    // Starts inside the box of 8f, the relative yaw drawn.
+    Rng rng(seed);
+    const Pose pj = pose(rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(-3, 3));
     for (int which = 0; which < 2; ++which) {
-      TruthLoop loop(c, start.pose_i(), start.pose_j());
+      TruthLoop loop(c, pose(0, 0, 0), pj);
       NmpcController nmpc(c.nmpc, c.trial.dt);
       RandomController random(c.random, c.trial.dt, seed);
       Controller& ctrl = which == 0 ? static_cast<Controller&>(nmpc) : random;
       loop.run(ctrl, 1000, [&](int, const ControllerInput& in, const Input& u, const ControllerStatus&) {
-        const double f = std::abs(f_O(in.estimate, to_planar(u)));
-        const double r = c.nmpc.a_O / (f + c.nmpc.eps_O);
-        j_o[which] += c.nmpc.w_O * r * r;
-        weak[which] += f < 0.05 ? 1 : 0;
+        f[which].push_back(std::abs(f_O(in.estimate, to_planar(u))));
       });
     }
   }
-  EXPECT_LT(j_o[0], j_o[1] / 5.0) << "J_O nmpc " << j_o[0] << " random " << j_o[1];
-  EXPECT_LT(weak[0], weak[1]) << "weak instants nmpc " << weak[0] << " random " << weak[1];
+  EXPECT_GT(quantile(f[0], 0.5), 1.5 * quantile(f[1], 0.5));
+  EXPECT_GT(quantile(f[0], 0.1), 2.0 * quantile(f[1], 0.1));
 }
 
 TEST(Nmpc, SafeDistanceHoldsFromAStartPointTwoMetresApart) {

@@ -1,4 +1,5 @@
-// obsloc: the command-line front end (config, sim, campaign, merge).
+// obsloc: the command-line front end (config, sim, campaign, merge; node, live, replay,
+// export-csv in live_commands.cpp).
 #include <cstdio>
 #include <iostream>
 #include <optional>
@@ -8,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "campaign.hpp"
+#include "live_commands.hpp"
 #include "obsloc/config.hpp"
 #include "obsloc/trial.hpp"
 
@@ -76,6 +78,7 @@ int main(int argc, char** argv) {
   obsloc::tools::MergeOptions merge_opts;
   auto* merge = app.add_subcommand("merge", "join shard directories into one campaign");
   obsloc::tools::add_merge_options(*merge, merge_opts);
+  const auto live_cmds = obsloc::tools::add_live_commands(app);  // node, live, replay, export-csv
 
   try {
     app.parse(argc, argv);
@@ -95,6 +98,7 @@ int main(int argc, char** argv) {
     if (sim->parsed()) return run_sim(sim_config, sim_scenario, spec, sim_duration, sim_json);
     if (campaign->parsed()) return obsloc::tools::run_campaign(campaign_opts);
     if (merge->parsed()) return obsloc::tools::run_merge(merge_opts);
+    if (const auto rc = live_cmds->run()) return *rc;
   } catch (const obsloc::ConfigError& e) {
     std::cerr << "obsloc: config error: " << e.what() << "\n";
     return 2;

@@ -34,9 +34,9 @@ estimator:
                        #   ambiguity (obsloc's fix); single: the paper's one EKF from
                        #   ekf.initial_state with P0
   bearings: 8          # bank: hypotheses around the first range circle ...
-  yaws: 4              # ... times relative-yaw hypotheses
-  prune_log_ratio: -12.0  # bank: drop hypotheses this far below the best (log likelihood)
-  nis_cap: 25.0        # bank: cap on one range's NIS in the weights (outlier tolerance)
+  yaws: 8              # ... times relative-yaw hypotheses
+  prune_log_ratio: -30.0  # bank: drop hypotheses this far below the best (log likelihood)
+  nis_cap: 9.0         # bank: cap on one range's NIS in the weights (outlier tolerance)
   merge_distance: 0.3  # bank: merge hypotheses closer than this (m, rad)
 
 random:
@@ -53,6 +53,8 @@ nmpc:
   w_C_follows_trace_P: false   # Remark 3: scale w_C down while tr(P) is large
   x_lower: [-4.0, -4.0, -15.0]  # 8c: saturation of the initial state
   x_upper: [4.0, 4.0, 15.0]
+  saturate_above_trace_P: 0.25  # m^2: 8c saturates x0 while tr(P_xy) is above this
+                                #   (0 = always, as printed; see Remark 2)
   d_safe: 0.1        # m, 8d
   v_min: -2.0        # m/s, 8e
   v_max: 2.0
@@ -62,8 +64,10 @@ nmpc:
   d_safe_weight: 1000000.0     # penalty on (d_safe - ||p||)+ (8d)
   input_bound_weight: 0.0    # 8e: 0 = Ceres bounds alone; > 0 = hinge penalty inside wider bounds
   input_bound_margin: 0.05   # m/s, how much wider the Ceres bounds are then
+  position_bound_weight: 10000.0  # 8f: > 0 = hinge penalty of this weight; 0 = Ceres bounds
   max_iterations: 1          # Ceres iterations per control step (1 = real-time iteration)
-  max_solve_ms: 5.0          # wall-time cap per control step
+  max_solve_ms: 0.0          # wall-time cap per control step; 0 = none. A cap makes results
+                             # depend on the machine's speed (no bit-for-bit reproducibility)
   initial_trust_region_radius: 10000.0
 
 task:

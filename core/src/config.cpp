@@ -240,6 +240,7 @@ Config read_config(const Reader& r) {
   if (!(n.x_lower.array() < n.x_upper.array()).all()) {
     r.fail("nmpc.x_lower", YAML::Node(), "must be below nmpc.x_upper on every entry");
   }
+  n.saturate_above_trace_P = r.number("nmpc.saturate_above_trace_P", 0.0, 1e9);
   n.d_safe = r.number("nmpc.d_safe", 0.0, 1e3);
   n.v_min = r.number("nmpc.v_min", -100.0, 100.0);
   n.v_max = r.number("nmpc.v_max", -100.0, 100.0);
@@ -251,8 +252,9 @@ Config read_config(const Reader& r) {
   n.d_safe_weight = r.number("nmpc.d_safe_weight", 0.0, 1e12);
   n.input_bound_weight = r.number("nmpc.input_bound_weight", 0.0, 1e12);
   n.input_bound_margin = r.number("nmpc.input_bound_margin", 0.0, 10.0);
+  n.position_bound_weight = r.number("nmpc.position_bound_weight", 0.0, 1e12);
   n.max_iterations = r.integer("nmpc.max_iterations", 1, 10000);
-  n.max_solve_ms = r.positive("nmpc.max_solve_ms", 1e6);
+  n.max_solve_ms = r.number("nmpc.max_solve_ms", 0.0, 1e6);
   n.initial_trust_region_radius = r.positive("nmpc.initial_trust_region_radius", 1e16);
 
   c.task.scenario = r.choice("task.scenario", {"localize", "formation"});

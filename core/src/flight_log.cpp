@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <sstream>
@@ -30,7 +31,6 @@ bool is_required(Col c) {
   return c == Col::kT || c == Col::kVix || c == Col::kViy || c == Col::kVjx || c == Col::kVjy ||
          c == Col::kRange;
 }
-bool is_truth(Col c) { return static_cast<int>(c) >= static_cast<int>(Col::kXi); }
 
 std::string trim(const std::string& s) {
   const auto b = s.find_first_not_of(" \t");
@@ -62,7 +62,10 @@ std::optional<double> parse_cell(const std::string& cell) {
   if (*b == '+') ++b;
   double v = 0.0;
   const auto r = std::from_chars(b, e, v);
-  if (r.ec == std::errc::result_out_of_range) return std::copysign(HUGE_VAL, *b == '-' ? -1.0 : 1.0);
+  if (r.ec == std::errc::result_out_of_range && r.ptr == e) {
+    // Overflow (-> +-inf, rejected later) or underflow (-> 0 or a subnormal): strtod says which.
+    return std::strtod(std::string(b, e).c_str(), nullptr);
+  }
   if (r.ec != std::errc() || r.ptr != e) throw std::invalid_argument("not a number");
   return v;
 }
@@ -122,8 +125,11 @@ FlightLog read_lcm_flight_log(const std::string& path) {
     return s;
   };
   auto& st = log.stats;
+  FILE* fp = file.getFilePtr();
+  long good_end = 0;  // where the last whole event ended
   while (const lcm::LogEvent* ev = file.readNextEvent()) {
     ++st.lines;
+    if (fp) good_end = std::ftell(fp);
     const std::string& ch = ev->channel;
     const auto size = static_cast<std::size_t>(std::max(0, ev->datalen));
     // Decodes into m; counts malformed / invalid; true if usable.
@@ -192,12 +198,9 @@ FlightLog read_lcm_flight_log(const std::string& path) {
       ++st.other_channels[ch];
     }
   }
-  // readNextEvent() returns null at the end and at a cut-off event alike: compare positions.
-  if (FILE* f = file.getFilePtr()) {
-    const long pos = std::ftell(f);
-    std::fseek(f, 0, SEEK_END);
-    if (pos >= 0 && pos < std::ftell(f)) st.truncated = true;
-  }
+  // readNextEvent() returns null at the end and at a cut-off event alike: bytes after the
+  // last whole event mean the log was cut (or has a damaged tail).
+  if (fp && std::fseek(fp, 0, SEEK_END) == 0 && good_end < std::ftell(fp)) st.truncated = true;
   bool any_odometry = false;
   log.samples.reserve(samples.size());
   for (auto& [utime, s] : samples) {

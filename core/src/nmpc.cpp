@@ -64,7 +64,12 @@ void NmpcController::build_problem(bool with_task) {
     }
   }
   for (int k = 1; k <= n; ++k) {
-    for (int i = 0; i < 2; ++i) {  // 8f
+    if (p.position_bound_weight > 0.0) {
+      problem_->AddResidualBlock(new PositionBoundResidual(p.p_min, p.p_max, p.position_bound_weight),
+                                 nullptr, x_[k].data());                        // 8f
+      continue;
+    }
+    for (int i = 0; i < 2; ++i) {  // 8f as Ceres bounds
       problem_->SetParameterLowerBound(x_[k].data(), i, p.p_min);
       problem_->SetParameterUpperBound(x_[k].data(), i, p.p_max);
     }
@@ -129,8 +134,10 @@ void NmpcController::roll_out() {
     Eigen::Vector3d next = x;
     next[0] += params_.dt * (c * v[2] - s * v[3] - v[0]);
     next[1] += params_.dt * (s * v[2] + c * v[3] - v[1]);
-    next[0] = std::clamp(next[0], params_.p_min, params_.p_max);
-    next[1] = std::clamp(next[1], params_.p_min, params_.p_max);
+    if (params_.position_bound_weight <= 0.0) {  // Ceres bounds need a feasible start
+      next[0] = std::clamp(next[0], params_.p_min, params_.p_max);
+      next[1] = std::clamp(next[1], params_.p_min, params_.p_max);
+    }
     x_[k + 1] = next;
   }
 }
@@ -140,6 +147,9 @@ void NmpcController::prepare(const ControllerInput& in) {
   if (!built_ || with_task != task_active_) build_problem(with_task);
   // 8c: the initial state is the estimate saturated to [x_l, x_u].
   x_[0] = in.estimate.cwiseMax(params_.x_lower).cwiseMin(params_.x_upper);
+  if (in.covariance.topLeftCorner<2, 2>().trace() < params_.saturate_above_trace_P) {
+    x_[0].head<2>() = in.estimate.head<2>();  // converged: no blind spot outside the box
+  }
   if (with_task) {
     double w = in.task->weight();
     if (params_.w_C_follows_trace_P) {
@@ -164,7 +174,7 @@ NmpcController::SolveReport NmpcController::solve() {
   options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
   options.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
   options.max_num_iterations = params_.max_iterations;
-  options.max_solver_time_in_seconds = params_.max_solve_ms * 1e-3;
+  if (params_.max_solve_ms > 0.0) options.max_solver_time_in_seconds = params_.max_solve_ms * 1e-3;
   options.initial_trust_region_radius = params_.initial_trust_region_radius;
   options.num_threads = 1;
   options.logging_type = std::getenv("OBSLOC_CERES_PROGRESS") ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
@@ -208,8 +218,9 @@ void NmpcController::set_plan(const std::vector<Eigen::Vector3d>& x,
   std::copy(u.begin(), u.end(), u_.begin());
 }
 
-NmpcController::SolveReport NmpcController::solve_at(const ControllerInput& in) {
+NmpcController::SolveReport NmpcController::solve_at(const ControllerInput& in, bool shift) {
   prepare(in);
+  if (shift) shift_plan();
   roll_out();
   return solve();
 }

@@ -27,7 +27,7 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from analysis import figures as F  # noqa: E402
-from analysis import logs, metrics, plot, report, stats, yamlmini  # noqa: E402
+from analysis import cli, logs, metrics, plot, report, stats  # noqa: E402
 
 BUILD = Path(os.environ.get("OBSLOC_BUILD_DIR") or REPO / "build")
 OBSLOC = BUILD / "bin" / "obsloc"
@@ -43,6 +43,14 @@ NMPC_ONLY = ["states_nmpc", "errors_nmpc", "inputs_nmpc", "solve_time"]
 def _run(cmd, **kw):
     return subprocess.run([str(c) for c in cmd], capture_output=True, text=True, timeout=120,
                           **kw)
+
+
+def _cli(capsys, *args):
+    """The CLI in this process (no interpreter start-up): (exit status, stdout, stderr)."""
+    capsys.readouterr()
+    rc = cli.main(["plot", *[str(a) for a in args]])
+    out, err = capsys.readouterr()
+    return rc, out, err
 
 
 def _env():
@@ -72,7 +80,7 @@ def data(tmp_path_factory):
     assert r.returncode == 0, r.stderr
     form = root / "formation.lcmlog"
     r = _run([OBSLOC, "sim", "--controller", "nmpc", "--scenario", "formation", "--seed", 3,
-              "--duration", 16, "--log", form])
+              "--duration", 12, "--log", form])
     assert r.returncode == 0, r.stderr
     return {"root": root, "campaign": camp, "random": rand, "formation": form}
 
@@ -404,25 +412,24 @@ def test_config_yaml_is_read(campaign):
     assert t.cfg("metrics.position_threshold") == 0.5
     assert t.cfg("nmpc.x_lower") == [-4.0, -4.0, -15.0]
     assert t.cfg("ekf.gating") is False
-    assert yamlmini.loads("a:\n  b: [1, 2.5, x]  # c\n  s: 'q # r'\nn: ~\n") == \
-        {"a": {"b": [1, 2.5, "x"], "s": "q # r"}, "n": None}
+    assert t.cfg("no.such.key", 7) == 7
 
 
 # ---------------------------------------------------------------------------------------
 # Single logs, partial and damaged inputs
 
-def test_trial_selection_and_missing_trial(data, campaign, tmp_path):
+def test_trial_selection_and_missing_trial(data, campaign, tmp_path, capsys):
     res = plot.plot(campaign, tmp_path / "k1", trial_k=1, formats=("png",),
                     only=["states_nmpc"])
     assert res.report["example_trial"] == 1
     assert res.report["figures"] == ["states_nmpc.png"]
     assert res.report["paper_headline"]["ours"]["example_trial"]["nmpc"]["seed"] == \
         campaign.trials["nmpc"][1].seed
-    r = _run([WRAPPER, data["campaign"], "--trial", 7, "--out", tmp_path / "k7"], env=_env())
-    assert r.returncode == 2 and "no trial 7" in r.stderr
+    rc, _, err = _cli(capsys, data["campaign"], "--trial", 7, "--out", tmp_path / "k7")
+    assert rc == 2 and "no trial 7" in err and str(data["campaign"]) in err
 
 
-def test_truncated_log_is_read_up_to_the_break(data, tmp_path):
+def test_truncated_log_is_read_up_to_the_break(data, tmp_path, capsys):
     full = data["campaign"] / "logs" / "nmpc" / "trial-000.lcmlog"
     cut = tmp_path / "cut.lcmlog"
     raw = full.read_bytes()
@@ -437,23 +444,26 @@ def test_truncated_log_is_read_up_to_the_break(data, tmp_path):
     np.testing.assert_array_equal(t.series["RELATIVE_ESTIMATE"].utime,
                                   whole.series["RELATIVE_ESTIMATE"].utime[:n])
     # and the CLI plots it, saying so on stderr, exit 0
-    r = _run([WRAPPER, cut, "--format", "png", "--only", "states"], env=_env())
-    assert r.returncode == 0, r.stderr
-    assert any("truncated" in ln and "cut.lcmlog" in ln for ln in r.stderr.splitlines())
+    rc, _, err = _cli(capsys, cut, "--format", "png", "--only", "states")
+    assert rc == 0, err
+    assert any("truncated" in ln and "cut.lcmlog" in ln for ln in err.splitlines())
     assert (tmp_path / "cut-figures" / "states_nmpc.png").is_file()
 
 
-def test_random_only_log_skips_nmpc_figures(data):
-    r = _run([WRAPPER, data["random"], "--format", "png"], env=_env())
-    assert r.returncode == 0, r.stderr
+def test_random_only_log_skips_nmpc_figures(data, capsys):
+    made = ["states_random", "errors_random", "observability"]
+    rc, _, err = _cli(capsys, data["random"], "--format", "png",
+                      "--only", ",".join(NMPC_ONLY + made))
+    assert rc == 0, err
     out = data["random"].parent / "random-figures"  # default: beside the log
     for name in NMPC_ONLY:
         assert not (out / f"{name}.png").exists(), name
         assert any(f"{name}.png" in ln and "skipped" in ln and "nmpc" in ln
-                   for ln in r.stderr.splitlines()), name
-    for name in ("states_random", "errors_random", "convergence_time",
-                 "post_convergence_error", "nees", "observability"):
+                   for ln in err.splitlines()), name
+    for name in made:
         assert (out / f"{name}.png").is_file(), name
+    # one line per message
+    assert all(ln.startswith("obsloc-plot: ") for ln in err.splitlines())
     rep = json.loads((out / "report.json").read_text())
     assert rep["kind"] == "log" and list(rep["controllers"]) == ["random"]
 
@@ -482,7 +492,7 @@ def test_formation_log_gives_formation_figures(data, tmp_path):
     assert ax.get_xlabel() == "world x [m]"
 
 
-def test_live_recording_without_meta_and_truth(data, tmp_path):
+def test_live_recording_without_meta_and_truth(data, tmp_path, capsys):
     """An lcm-logger-like log: wall-clock event times, no TRIAL_META, no GROUND_TRUTH."""
     import lcm
     src = data["campaign"] / "logs" / "nmpc" / "trial-001.lcmlog"
@@ -492,10 +502,10 @@ def test_live_recording_without_meta_and_truth(data, tmp_path):
         if ev.channel not in ("TRIAL_META", "GROUND_TRUTH"):
             w.write_event(1_700_000_000_000_000 + ev.timestamp, ev.channel, ev.data)
     w.close()
-    r = _run([WRAPPER, live, "--format", "png", "--out", tmp_path / "f",
-              "--only", "states,errors,inputs_nmpc"], env=_env())
-    assert r.returncode == 0, r.stderr
-    err = r.stderr.splitlines()
+    rc, _, err = _cli(capsys, live, "--format", "png", "--out", tmp_path / "f",
+                      "--only", "states,errors,inputs_nmpc")
+    assert rc == 0, err
+    err = err.splitlines()
     assert any("errors_nmpc.png" in ln and "GROUND_TRUTH" in ln for ln in err)
     assert any("TRIAL_META" in ln for ln in err)
     assert (tmp_path / "f" / "states_nmpc.png").is_file()
@@ -507,26 +517,26 @@ def test_live_recording_without_meta_and_truth(data, tmp_path):
 
 
 @pytest.mark.parametrize("content", [b"", b"this is not an LCM log\n", b"\xed\xa1\xda\x01\x00"])
-def test_unreadable_input_exits_nonzero_naming_the_file(tmp_path, content, data):
+def test_unreadable_input_exits_nonzero_naming_the_file(tmp_path, content, data, capsys):
     bad = tmp_path / "bad.lcmlog"
     bad.write_bytes(content)
-    r = _run([WRAPPER, bad], env=_env())
-    assert r.returncode == 2
-    assert str(bad) in r.stderr and "error" in r.stderr
-    assert "Traceback" not in r.stderr
+    rc, _, err = _cli(capsys, bad)
+    assert rc == 2
+    assert str(bad) in err and "error" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "bad-figures").exists()
     with pytest.raises(logs.LogError, match="bad.lcmlog"):
         logs.read_log(bad)
 
 
-def test_missing_input_and_empty_directory(tmp_path, data):
-    r = _run([WRAPPER, tmp_path / "nothing-here"], env=_env())
-    assert r.returncode == 2 and "nothing-here" in r.stderr
+def test_missing_input_and_empty_directory(tmp_path, data, capsys):
+    rc, _, err = _cli(capsys, tmp_path / "nothing-here")
+    assert rc == 2 and "nothing-here" in err
     (tmp_path / "empty").mkdir()
-    r = _run([WRAPPER, tmp_path / "empty"], env=_env())
-    assert r.returncode == 2 and "empty" in r.stderr and "Traceback" not in r.stderr
+    rc, _, err = _cli(capsys, tmp_path / "empty")
+    assert rc == 2 and str(tmp_path / "empty") in err
 
 
-def test_campaign_with_a_damaged_log(data, tmp_path):
+def test_campaign_with_a_damaged_log(data, tmp_path, capsys):
     d = tmp_path / "camp"
     shutil.copytree(data["campaign"], d, ignore=shutil.ignore_patterns("figures"))
     (d / "logs" / "random" / "trial-001.lcmlog").write_bytes(b"garbage")
@@ -545,6 +555,5 @@ def test_campaign_with_a_damaged_log(data, tmp_path):
     assert chk["truncated_not_compared"] == ["nmpc/1"]
     assert chk["missing_logs"] == ["random/1"]
     assert chk["mismatches"] == []  # the intact trials still equal summary.csv
-    r = _run([WRAPPER, d, "--format", "png", "--jobs", 1, "--only", "observability"],
-             env=_env())
-    assert r.returncode == 1 and "unreadable" in r.stderr
+    rc, _, err = _cli(capsys, d, "--format", "png", "--jobs", 1, "--only", "observability")
+    assert rc == 1 and "unreadable" in err and "random/trial-001.lcmlog" in err

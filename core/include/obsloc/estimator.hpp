@@ -23,9 +23,9 @@ class RelativeEstimator {
 struct EstimatorParams {
   std::string kind = "bank";  // "single": the paper's EKF from ekf.initial_state; "bank"
   int bearings = 8;           // bank: initial hypotheses around the first range circle
-  int yaws = 4;               // bank: initial relative-yaw hypotheses per bearing
-  double prune_log_ratio = -12.0;  // drop a hypothesis this far below the best (log weight)
-  double nis_cap = 25.0;      // a single range's weight update is capped at this NIS
+  int yaws = 8;               // bank: initial relative-yaw hypotheses per bearing
+  double prune_log_ratio = -30.0;  // drop a hypothesis this far below the best (log weight)
+  double nis_cap = 9.0;       // a single range's weight update is capped at this NIS
   double merge_distance = 0.3;     // m and rad: hypotheses this close are merged
 };
 

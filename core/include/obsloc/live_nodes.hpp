@@ -128,7 +128,7 @@ class SimNode {
 // --- Estimator ---------------------------------------------------------------------------
 
 struct EstimatorNodeOptions {
-  double range_wait_s = 0.002;    // wall s to wait for a step's range once both odometries are in
+  double range_wait_s = 0.002;    // wall s to wait for a step's range after both odometries
   double odometry_wait_s = 0.02;  // wall s to wait for the other robot's odometry
   double range_stale_s = 0.5;     // message-time s without a range reported as an outage
   std::optional<double> duration; // finish after the estimate at or after this time (s)
@@ -174,7 +174,8 @@ class EstimatorNode {
   std::optional<std::int64_t> pending_;
   bool pending_odometry_[2] = {false, false};
   std::optional<double> pending_range_;
-  WallClock::time_point opened_;
+  WallClock::time_point opened_;   // the step's first message
+  WallClock::time_point both_in_;  // both odometries in
   bool finished_ = false;
   NodeCounts counts_;
   long held_odometry_[2] = {0, 0};

@@ -57,8 +57,10 @@ class NmpcController : public Controller {
   const SolveReport& last_report() const { return last_report_; }
   // Replaces the plan (x_0..x_N, u_0..u_{N-1}); x_0 is overwritten by the next solve.
   void set_plan(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen::Vector4d>& u);
-  // Solves from the current plan as it is (no shift): x_0 = sat(in.estimate).
-  SolveReport solve_at(const ControllerInput& in);
+  // Solves from the current plan (shifted first if `shift`, as command() does) with
+  // x_0 = sat(in.estimate), without the fallback: for benchmarks comparing solver settings
+  // on the same warm start.
+  SolveReport solve_at(const ControllerInput& in, bool shift);
 
  private:
   void build_problem(bool with_task);

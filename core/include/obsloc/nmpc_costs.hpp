@@ -70,6 +70,18 @@ class InputBoundResidual final : public ceres::SizedCostFunction<4, 4> {
   double v_min_, v_max_, sqrt_w_;
 };
 
+// 8f as a penalty: sqrt(w) (p_i - p_max)+ and sqrt(w) (p_min - p_i)+ on x and y.
+// Parameters: x_k.
+class PositionBoundResidual final : public ceres::SizedCostFunction<2, 3> {
+ public:
+  PositionBoundResidual(double p_min, double p_max, double weight);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  double p_min_, p_max_, sqrt_w_;
+};
+
 // 8d as a penalty: sqrt(w) max(0, d_safe - ||p_k||). Parameters: x_k.
 class SafeDistanceResidual final : public ceres::SizedCostFunction<1, 3> {
  public:

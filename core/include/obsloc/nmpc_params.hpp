@@ -19,6 +19,10 @@ struct NmpcParams {
   // Bounds (8c, 8d, 8e, 8f).
   Eigen::Vector3d x_lower{-4.0, -4.0, -15.0};
   Eigen::Vector3d x_upper{4.0, 4.0, 15.0};
+  // 8c applies while the estimate is uncertain (Remark 2): once the position covariance
+  // trace is below this (m^2) the plan starts from the estimate itself, so that a pair that
+  // has left the box sees it and 8f brings it back. 0 = always saturate (as printed).
+  double saturate_above_trace_P = 0.25;
   double d_safe = 0.1;     // m
   double v_min = -2.0;     // m/s
   double v_max = 2.0;      // m/s
@@ -31,9 +35,11 @@ struct NmpcParams {
   // [v_min, v_max] inside Ceres bounds widened by input_bound_margin.
   double input_bound_weight = 0.0;
   double input_bound_margin = 0.05;  // m/s
+  // 8f: 0 = Ceres bounds on the stage positions; > 0 = a hinge penalty of this weight.
+  double position_bound_weight = 1e4;
   // Solver.
   int max_iterations = 1;       // per control step (1 = real-time iteration)
-  double max_solve_ms = 5.0;    // per control step, wall time cap
+  double max_solve_ms = 0.0;    // per control step, wall time cap (0: none, deterministic)
   double initial_trust_region_radius = 1e4;
 };
 

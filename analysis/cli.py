@@ -1,0 +1,108 @@
+"""Command line: ``python -m analysis plot DIR|LOG [--out FIGDIR] [--trial K]``.
+
+Exit status: 0 when the figures and the report were written (figures the input cannot
+support are skipped with a one-line message on stderr); 1 when some logs of a directory
+were unreadable or a figure failed (the rest is still plotted); 2 for an unusable input
+(an unreadable log, a directory without logs, a missing --trial), with a message naming
+the file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+from typing import List, Optional
+
+PROG = "obsloc-plot"
+
+
+def _say(msg: str) -> None:
+    print(f"{PROG}: {msg}", file=sys.stderr, flush=True)
+
+
+def _showwarning(message, category, filename, lineno, file=None, line=None):
+    text = " ".join(str(message).split())  # one line
+    _say(f"warning: {text}")
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m analysis",
+                                description="Figures and report of obsloc runs.")
+    sub = p.add_subparsers(dest="command", required=True)
+    pl = sub.add_parser(
+        "plot", help="plot a campaign directory, a sim log or a live recording",
+        description="Plots whatever the input holds: a campaign directory (DIR/logs/...), "
+                    "a single .lcmlog from 'obsloc sim --log', a log recorded by lcm-logger, "
+                    "or a directory of logs. Writes PNG + PDF figures, report.md and "
+                    "report.json.")
+    pl.add_argument("input", metavar="DIR|LOG", type=Path)
+    pl.add_argument("--out", type=Path, default=None,
+                    help="figure directory (default: DIR/figures, or LOGSTEM-figures/ "
+                         "beside a single log)")
+    pl.add_argument("--trial", type=int, default=None, metavar="K",
+                    help="trial index of the single-trial figures (default: the first)")
+    pl.add_argument("--format", default="png,pdf",
+                    help="comma-separated output formats (default: png,pdf)")
+    pl.add_argument("--only", default=None, metavar="NAMES",
+                    help="comma-separated figures to make (e.g. states_nmpc,nees; "
+                         "'states' = every states_*); default: all")
+    pl.add_argument("--jobs", type=int, default=None,
+                    help="processes reading logs (default: one per core)")
+    return p
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    args = parser().parse_args(argv)
+    from . import logs  # after argparse: --help needs no matplotlib
+
+    with warnings.catch_warnings():  # restores the caller's warning set-up afterwards
+        warnings.showwarning = _showwarning
+        warnings.simplefilter("always", logs.LogTruncatedWarning)
+        warnings.simplefilter("always", logs.LogContentWarning)
+        return _plot(args)
+
+
+def _plot(args) -> int:
+    from . import logs, plot
+
+    formats = [f.strip() for f in args.format.split(",") if f.strip()]
+    try:
+        ds = logs.load(args.input, jobs=args.jobs)
+    except logs.LogError as e:
+        _say(f"error: {e}")
+        return 2
+    try:
+        only = args.only.split(",") if args.only else None
+        unknown = [n for n in (only or []) if n.strip() and n.strip().removesuffix(".png")
+                   not in plot.FIGURES and n.strip() not in {f.split("_")[0] for f in plot.FIGURES}]
+        if unknown:
+            _say(f"error: unknown figure(s) {', '.join(unknown)}; known: {', '.join(plot.FIGURES)}")
+            return 2
+        res = plot.plot(ds, args.out, args.trial, formats, only)
+    except plot.TrialKError as e:
+        _say(f"error: {e}")
+        return 2
+    except OSError as e:
+        _say(f"error: {e.filename or ''}: {e.strerror or e}")
+        return 2
+    for s in res.skipped:
+        _say(s)
+    for s in res.failed:
+        _say(f"error: {s}")
+    n_fig = sum(1 for p in res.written if p.endswith(".png"))
+    print(f"{PROG}: {n_fig} figures, report.md and report.json in {res.out_dir}")
+    chk = res.report.get("check", {})
+    if chk.get("ok") is False:
+        _say(f"warning: recomputed metrics differ from {chk.get('against')}: "
+             f"{len(chk.get('mismatches', []))} values, "
+             f"{len(chk.get('aggregate_mismatches', []))} aggregates (see report.md)")
+    if ds.unreadable:
+        _say(f"error: {len(ds.unreadable)} unreadable log(s) skipped: "
+             + "; ".join(ds.unreadable))
+    return 1 if (ds.unreadable or res.failed) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
