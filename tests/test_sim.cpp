@@ -118,6 +118,23 @@ TEST(RandomController, FollowsTheBaselinePattern) {
   EXPECT_EQ(per_second[5].cwiseAbs().maxCoeff() <= c.random.v_max, true);
 }
 
+TEST(RandomController, SkippedStepsStillFlyTheSameSequence) {
+  const Config c = default_config();
+  RandomController every(c.random, c.trial.dt, 9), sparse(c.random, c.trial.dt, 9);
+  ControllerStatus status;
+  std::vector<Input> expected;
+  for (int k = 0; k <= 700; ++k) {
+    ControllerInput in;
+    in.step = k;
+    expected.push_back(every.command(in, status));
+  }
+  for (int k : {0, 150, 320, 330, 699}) {  // misses the boundaries at 1 s, 3 s, 4 s, 5 s, 6 s
+    ControllerInput in;
+    in.step = k;
+    EXPECT_EQ(sparse.command(in, status), expected[static_cast<std::size_t>(k)]) << "step " << k;
+  }
+}
+
 TEST(Metrics, ConvergenceTimeIsAfterTheLastExcursion) {
   std::vector<double> t;
   std::vector<Eigen::Vector3d> e;

@@ -6,7 +6,6 @@
 #include <stdexcept>
 
 #include "obsloc/angles.hpp"
-#include "obsloc/relative_model.hpp"
 
 namespace obsloc {
 
@@ -61,10 +60,11 @@ void EkfBank::predict(const Input& u, double dt) {
 
 RangeUpdate EkfBank::update_range(double range, double dh) {
   if (!started_) start(range, dh);
-  RangeUpdate best_update;
   double max_lw = -1e300;
+  updates_.resize(filters_.size());
   for (std::size_t m = 0; m < filters_.size(); ++m) {
     const RangeUpdate u = filters_[m].update_range(range, dh);
+    updates_[m] = u;
     // Range likelihood of hypothesis m: N(innovation; 0, S); the NIS is capped so that one
     // outlier cannot kill the right hypothesis.
     if (u.used || u.gated) {
@@ -74,26 +74,19 @@ RangeUpdate EkfBank::update_range(double range, double dh) {
     if (m == 0 || log_weights_[m] > max_lw) max_lw = log_weights_[m];
   }
   for (double& lw : log_weights_) lw -= max_lw;
-  ++updates_;
+  ++range_count_;
   prune_and_merge();
   best_ = static_cast<std::size_t>(
       std::max_element(log_weights_.begin(), log_weights_.end()) - log_weights_.begin());
-  // Report the best hypothesis' own innovation statistics.
-  const Eigen::RowVector3d H = range_jacobian(filters_[best_].state(), dh);
-  best_update.used = true;
-  best_update.innovation = range - range_model(filters_[best_].state(), dh);
-  best_update.innovation_variance = (H * filters_[best_].covariance() * H.transpose())(0, 0) +
-                                    ekf_params_.range_std * ekf_params_.range_std;
-  best_update.nis =
-      best_update.innovation * best_update.innovation / best_update.innovation_variance;
-  return best_update;
+  // The best hypothesis' own update: its innovation, NIS and gate decision.
+  return updates_[best_];
 }
 
 void EkfBank::prune_and_merge() {
   std::size_t keep = 0;
   for (std::size_t m = 0; m < filters_.size(); ++m) {
     bool drop = log_weights_[m] < params_.prune_log_ratio;
-    if (!drop && updates_ % 10 == 0) {
+    if (!drop && range_count_ % 10 == 0) {
       // Merge into an earlier kept hypothesis that has converged to the same place.
       for (std::size_t k = 0; k < keep; ++k) {
         Eigen::Vector3d d = filters_[k].state() - filters_[m].state();
@@ -109,12 +102,14 @@ void EkfBank::prune_and_merge() {
       if (keep != m) {
         filters_[keep] = filters_[m];
         log_weights_[keep] = log_weights_[m];
+        updates_[keep] = updates_[m];
       }
       ++keep;
     }
   }
   filters_.erase(filters_.begin() + static_cast<std::ptrdiff_t>(keep), filters_.end());
   log_weights_.resize(keep);
+  updates_.resize(keep);
 }
 
 const State& EkfBank::state() const { return started_ ? filters_[best_].state() : prior_.state(); }

@@ -15,9 +15,11 @@ RandomController::RandomController(const RandomParams& params, double dt,
       rng_(make_rng(trial_seed, RngStream::kController)) {}
 
 Input RandomController::command(const ControllerInput& in, ControllerStatus& status) {
-  if (in.step % steps_per_period_ == 0) {
-    const std::int64_t period = in.step / steps_per_period_;
-    if (period % 2 == 0 && period > 0) {
+  // Every period boundary up to this step is applied in order, so a caller that skips
+  // steps (a live node that missed an estimate) still flies the same sequence.
+  const std::int64_t period = in.step / steps_per_period_;
+  for (; next_period_ <= period; ++next_period_) {
+    if (next_period_ % 2 == 0 && next_period_ > 0) {
       current_ = -current_;  // even seconds: fly back
     } else {
       for (int k = 0; k < 4; ++k) current_[k] = rng_.uniform(-params_.v_max, params_.v_max);

@@ -27,9 +27,6 @@
 namespace obsloc {
 namespace {
 
-std::int64_t to_utime(std::int64_t step, double dt) {
-  return std::llround(static_cast<double>(step) * dt * 1e6);
-}
 
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
@@ -89,7 +86,7 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
   int track_n[2] = {0, 0};
 
   auto record = [&](std::int64_t step, const RangeUpdate& update) {
-    const std::int64_t utime = to_utime(step, dt);
+    const std::int64_t utime = step_utime(step, dt);
     sink.emit("GROUND_TRUTH", utime, truth_message(utime, sim));
     sink.emit("RELATIVE_ESTIMATE", utime, estimate_message(utime, ekf, update));
     const State truth = sim.relative_truth();
@@ -104,7 +101,7 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
   ControllerStatus status;
   for (std::int64_t k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) * dt;
-    const std::int64_t utime = to_utime(k, dt);
+    const std::int64_t utime = step_utime(k, dt);
     ControllerInput in;
     in.step = k;
     in.t = t;
@@ -146,7 +143,7 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
     result.max_violation_position = std::max(result.max_violation_position, status.max_violation_position);
 
     const Measurements m = sim.step(u);
-    const std::int64_t utime_next = to_utime(k + 1, dt);
+    const std::int64_t utime_next = step_utime(k + 1, dt);
     sink.emit("ODOMETRY_I", utime_next, odometry_message(utime_next, 0, m));
     sink.emit("ODOMETRY_J", utime_next, odometry_message(utime_next, 1, m));
     ekf.predict(m.velocities, dt);

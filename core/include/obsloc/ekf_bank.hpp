@@ -34,8 +34,9 @@ class EkfBank final : public RelativeEstimator {
   bool started_ = false;
   std::vector<RelativeEkf> filters_;
   std::vector<double> log_weights_;
+  std::vector<RangeUpdate> updates_;  // each hypothesis' last range update
   std::size_t best_ = 0;
-  long updates_ = 0;
+  long range_count_ = 0;
 };
 
 // The single-EKF estimator of the paper, behind the same interface.

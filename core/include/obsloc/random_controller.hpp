@@ -28,6 +28,7 @@ class RandomController : public Controller {
   std::int64_t steps_per_period_;
   Rng rng_;
   PlanarInput current_ = PlanarInput::Zero();
+  std::int64_t next_period_ = 0;  // the next period boundary to apply
 };
 
 }  // namespace obsloc
