@@ -57,6 +57,7 @@ TEST(NmpcCosts, AnalyticJacobiansMatchNumericDifferentiation) {
     std::vector<double> x1{r(-3, 3), r(-3, 3), r(-3, 3)}, u1{r(-2, 2), r(-2, 2), r(-2, 2), r(-2, 2)};
     expect_jacobians_match(DynamicsResidual(0.02, 1e4), {x, u, x1}, "8b");
     expect_jacobians_match(ObservabilityResidual(0.021, 0.001, 1.0), {x, u}, "J_O");
+    expect_jacobians_match(ObservabilityResidual(0.021, 0.001, 1.0, true), {x, u}, "J_O / d^3");
     const Eigen::Vector2d ref(1.0, 1.0);
     const double w = std::sqrt(2.0);
     expect_jacobians_match(TrackingResidual(&ref, &w), {x}, "J_C");

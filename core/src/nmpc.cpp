@@ -78,7 +78,7 @@ void NmpcController::build_problem(bool with_task) {
     problem_->AddResidualBlock(new DynamicsResidual(p.dt, p.dynamics_weight), nullptr,
                                x_[k].data(), u_[k].data(), x_[k + 1].data());   // 8b
     if (p.w_O > 0.0) {
-      problem_->AddResidualBlock(new ObservabilityResidual(p.a_O, p.eps_O, p.w_O), nullptr,
+      problem_->AddResidualBlock(new ObservabilityResidual(p.a_O, p.eps_O, p.w_O, p.observability_over_d3), nullptr,
                                  x_[k].data(), u_[k].data());                   // J_O
     }
     if (k > 0 && p.w_U > 0.0) {

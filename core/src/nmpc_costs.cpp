@@ -41,14 +41,25 @@ bool DynamicsResidual::Evaluate(double const* const* p, double* r, double** J) c
   return true;
 }
 
-ObservabilityResidual::ObservabilityResidual(double a_O, double eps_O, double w_O)
-    : a_O_(a_O), eps_O_(eps_O), sqrt_w_(std::sqrt(w_O)) {}
+ObservabilityResidual::ObservabilityResidual(double a_O, double eps_O, double w_O, bool over_d3)
+    : a_O_(a_O), eps_O_(eps_O), sqrt_w_(std::sqrt(w_O)), over_d3_(over_d3) {}
 
 bool ObservabilityResidual::Evaluate(double const* const* p, double* r, double** J) const {
   const State x(p[0][0], p[0][1], p[0][2]);
   const PlanarInput v(p[1][0], p[1][1], p[1][2], p[1][3]);
   Eigen::Matrix<double, 1, 7> grad;
-  const double f = f_O(x, v, J != nullptr ? &grad : nullptr);
+  double f = f_O(x, v, J != nullptr ? &grad : nullptr);
+  if (over_d3_) {
+    // g = f / d^3, grad g = grad f / d^3 - 3 f / d^5 [x, y, 0, ...].
+    const double d2 = std::max(x[0] * x[0] + x[1] * x[1], 1e-12);
+    const double d3 = d2 * std::sqrt(d2);
+    if (J != nullptr) {
+      grad /= d3;
+      grad[0] -= 3.0 * f * x[0] / (d3 * d2);
+      grad[1] -= 3.0 * f * x[1] / (d3 * d2);
+    }
+    f /= d3;
+  }
   const double denom = std::abs(f) + eps_O_;
   r[0] = sqrt_w_ * a_O_ / denom;
   if (J == nullptr) return true;

@@ -24,14 +24,17 @@ class DynamicsResidual final : public ceres::SizedCostFunction<3, 3, 4, 3> {
 // printed, a_O / (f_O + eps_O), is singular where f_O = -eps_O and rewards negative f_O,
 // yet det O < 0 is as observable as det O > 0; |f_O| makes both signs equally good.
 // Parameters: x_k, u_k.
+// With `over_d3`, f_O / d^3 takes the place of f_O: det O of the range d itself (eq. 2)
+// rather than of d^2 / 2 (eq. 6), which does not reward distance for its own sake.
 class ObservabilityResidual final : public ceres::SizedCostFunction<1, 3, 4> {
  public:
-  ObservabilityResidual(double a_O, double eps_O, double w_O);
+  ObservabilityResidual(double a_O, double eps_O, double w_O, bool over_d3 = false);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
  private:
   double a_O_, eps_O_, sqrt_w_;
+  bool over_d3_;
 };
 
 // J_C (eq. 11): sqrt(w_C) (p_k - p~_k). The reference and the weight are read from
