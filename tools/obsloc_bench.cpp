@@ -19,6 +19,7 @@
 
 #include "obsloc/config.hpp"
 #include "obsloc/estimator.hpp"
+#include "obsloc/metrics.hpp"
 #include "obsloc/nmpc.hpp"
 #include "obsloc/simulator.hpp"
 #include "obsloc/trial.hpp"
@@ -26,15 +27,7 @@
 namespace {
 
 using obsloc::Config;
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const auto lo = static_cast<std::size_t>(pos);
-  const auto hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
+using obsloc::percentile;
 
 struct HorizonResult {
   int horizon = 0;

@@ -15,6 +15,7 @@
 
 #include <fmt/format.h>
 
+#include "obsloc/metrics.hpp"
 #include "obsloc/rng.hpp"
 #include "obsloc/trial.hpp"
 
@@ -96,14 +97,6 @@ struct Job {
   std::string controller;
   int trial;
 };
-
-double percentile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const auto lo = static_cast<std::size_t>(std::floor(pos));
-  const auto hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
 
 // Flattens {"a": {"b": 1}} into {"a_b": 1}, keeping the order.
 void flatten(const ojson& j, const std::string& prefix, ojson& out) {

@@ -1,10 +1,20 @@
 // Convergence time and post-convergence RMSE.
 #include "obsloc/metrics.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
 namespace obsloc {
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const auto lo = static_cast<std::size_t>(std::floor(pos));
+  const auto hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
 
 TrialMetrics compute_metrics(const std::vector<double>& times,
                              const std::vector<Eigen::Vector3d>& errors,

@@ -25,19 +25,6 @@
 #include "obsloc/velocity_command_t.hpp"
 
 namespace obsloc {
-namespace {
-
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const auto lo = static_cast<std::size_t>(std::floor(pos));
-  const auto hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
-
-}  // namespace
 
 std::string obsloc_version() { return std::string(kObslocVersion) + " (" + kObslocGitRevision + ")"; }
 
@@ -110,15 +97,7 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
     in.task = task.active() ? &task : nullptr;
     const Input u = controller->command(in, status);
 
-    obsloc::velocity_command_t cmd{};
-    cmd.utime = utime;
-    cmd.vi[0] = u[kVix];
-    cmd.vi[1] = u[kViy];
-    cmd.ri = u[kRi];
-    cmd.vj[0] = u[kVjx];
-    cmd.vj[1] = u[kVjy];
-    cmd.rj = u[kRj];
-    sink.emit("VELOCITY_COMMAND", utime, cmd);
+    sink.emit("VELOCITY_COMMAND", utime, command_message(utime, u));
     sink.emit("CONTROLLER_STATUS", utime, status_message(utime, controller->name(), status));
     if (task.active()) {
       obsloc::formation_reference_t ref{};

@@ -31,6 +31,10 @@ struct TrialMetrics {
   }
 };
 
+// The q-quantile (0..1) of v with linear interpolation between order statistics; 0 for an
+// empty v. Used for solve-time and convergence-time summaries.
+double percentile(std::vector<double> v, double q);
+
 // times: sample times (s), increasing; errors: estimate - truth per sample, yaw already
 // wrapped to [-pi, pi).
 TrialMetrics compute_metrics(const std::vector<double>& times,
