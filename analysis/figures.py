@@ -585,8 +585,9 @@ def solve_time(trials: Sequence[TrialLog], cap_ms: Optional[float] = None) -> Fi
     ax.set_xlabel("solve time per control step [ms]")
     ax.set_ylabel("control steps")
     ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    capped = f", {int(np.sum(allv > cap_ms))} above the cap" if cap_ms else ""
     ax.set_title(f"NMPC solve time: {len(allv)} steps over {len(ss)} "
-                 f"trial{'s' * (len(ss) > 1)}, {int(np.sum(allv > (cap_ms or np.inf)))} above the cap")
+                 f"trial{'s' * (len(ss) > 1)}{capped}")
     ax2 = axes[1]
     grid, mat = _align([(tr.times(s.utime), s.solve_ms) for tr, s in ss])
     with warnings.catch_warnings():

@@ -78,7 +78,7 @@ def controller_summary(rows: List[dict], trials: List[TrialLog]) -> Dict[str, An
             "p99": percentile(solve, 0.99), "max": max(solve),
             "above_cap": None}
         cap = trials[0].cfg("nmpc.max_solve_ms")
-        if isinstance(cap, (int, float)):
+        if isinstance(cap, (int, float)) and cap > 0:  # 0 = no wall-time cap
             s["solve_ms_all_steps"]["cap"] = cap
             s["solve_ms_all_steps"]["above_cap"] = sum(1 for v in solve if v > cap)
     terms: Dict[str, int] = {}
