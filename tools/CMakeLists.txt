@@ -14,3 +14,8 @@ target_link_libraries(obsloc_bench PRIVATE obsloc_core CLI11::CLI11 fmt::fmt obs
 target_compile_definitions(obsloc_bench PRIVATE
   OBSLOC_BENCH_PYTHON="${OBSLOC_VENV}/bin/python"
   OBSLOC_BENCH_CASADI_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/bench/casadi_ocp.py")
+
+# obsloc_microbench: Google Benchmark timings of f_O, the EKF, the bank and one NMPC step.
+find_package(benchmark REQUIRED)
+add_executable(obsloc_microbench obsloc_microbench.cpp)
+target_link_libraries(obsloc_microbench PRIVATE obsloc_core benchmark::benchmark obsloc_warnings)
