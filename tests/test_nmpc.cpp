@@ -64,6 +64,14 @@ TEST(NmpcCosts, AnalyticJacobiansMatchNumericDifferentiation) {
     expect_jacobians_match(SmoothingResidual(0.5), {u, u1}, "J_U");
     std::vector<double> close{0.03, -0.05, 0.2};
     expect_jacobians_match(SafeDistanceResidual(0.1, 1e4), {close}, "8d");
+    // The stage block composes them; x_{k+1} placed so that 8d, 8f and J_C are all active.
+    StageCost stage(std::make_unique<DynamicsResidual>(0.02, 1e4));
+    stage.add(std::make_unique<ObservabilityResidual>(0.021, 0.001, 1.0), StageCost::On::kStateInput);
+    stage.add(std::make_unique<TrackingResidual>(&ref, &w), StageCost::On::kNextState);
+    stage.add(std::make_unique<SafeDistanceResidual>(0.1, 1e4), StageCost::On::kNextState);
+    stage.add(std::make_unique<PositionBoundResidual>(-0.04, 0.02, 1e4), StageCost::On::kNextState);
+    EXPECT_EQ(stage.num_residuals(), 3 + 1 + 2 + 1 + 2);
+    expect_jacobians_match(stage, {x, u, close}, "stage");
   }
 }
 

@@ -64,26 +64,10 @@ void NmpcController::build_problem(bool with_task) {
     }
   }
   for (int k = 1; k <= n; ++k) {
-    if (p.position_bound_weight > 0.0) {
-      problem_->AddResidualBlock(new PositionBoundResidual(p.p_min, p.p_max, p.position_bound_weight),
-                                 nullptr, x_[k].data());                        // 8f
-      continue;
-    }
+    if (p.position_bound_weight > 0.0) continue;  // 8f as a penalty, in the stage costs
     for (int i = 0; i < 2; ++i) {  // 8f as Ceres bounds
       problem_->SetParameterLowerBound(x_[k].data(), i, p.p_min);
       problem_->SetParameterUpperBound(x_[k].data(), i, p.p_max);
-    }
-  }
-  for (int k = 0; k < n; ++k) {
-    problem_->AddResidualBlock(new DynamicsResidual(p.dt, p.dynamics_weight), nullptr,
-                               x_[k].data(), u_[k].data(), x_[k + 1].data());   // 8b
-    if (p.w_O > 0.0) {
-      problem_->AddResidualBlock(new ObservabilityResidual(p.a_O, p.eps_O, p.w_O, p.observability_over_d3), nullptr,
-                                 x_[k].data(), u_[k].data());                   // J_O
-    }
-    if (k > 0 && p.w_U > 0.0) {
-      problem_->AddResidualBlock(new SmoothingResidual(p.w_U), nullptr, u_[k - 1].data(),
-                                 u_[k].data());                                 // J_U
     }
   }
   // 8d holds at the stage points; between two of them the relative position moves on a
@@ -93,14 +77,28 @@ void NmpcController::build_problem(bool with_task) {
   const double d_plan = p.d_safe + (half_chord < p.d_safe
                                         ? p.d_safe - std::sqrt(p.d_safe * p.d_safe - half_chord * half_chord)
                                         : p.d_safe);
-  for (int k = 1; k <= n; ++k) {
+  using On = StageCost::On;
+  for (int k = 0; k < n; ++k) {
+    auto stage = std::make_unique<StageCost>(
+        std::make_unique<DynamicsResidual>(p.dt, p.dynamics_weight));                       // 8b
+    if (p.w_O > 0.0) {
+      stage->add(std::make_unique<ObservabilityResidual>(p.a_O, p.eps_O, p.w_O, p.observability_over_d3),
+                 On::kStateInput);                                                          // J_O
+    }
     if (with_task) {
-      problem_->AddResidualBlock(new TrackingResidual(&reference_[k], &sqrt_w_C_), nullptr,
-                                 x_[k].data());                                 // J_C
+      stage->add(std::make_unique<TrackingResidual>(&reference_[k + 1], &sqrt_w_C_), On::kNextState);  // J_C
     }
     if (p.d_safe > 0.0 && p.d_safe_weight > 0.0) {
-      problem_->AddResidualBlock(new SafeDistanceResidual(d_plan, p.d_safe_weight), nullptr,
-                                 x_[k].data());                                 // 8d
+      stage->add(std::make_unique<SafeDistanceResidual>(d_plan, p.d_safe_weight), On::kNextState);  // 8d
+    }
+    if (p.position_bound_weight > 0.0) {
+      stage->add(std::make_unique<PositionBoundResidual>(p.p_min, p.p_max, p.position_bound_weight),
+                 On::kNextState);                                                           // 8f
+    }
+    problem_->AddResidualBlock(stage.release(), nullptr, x_[k].data(), u_[k].data(), x_[k + 1].data());
+    if (k > 0 && p.w_U > 0.0) {
+      problem_->AddResidualBlock(new SmoothingResidual(p.w_U), nullptr, u_[k - 1].data(),
+                                 u_[k].data());                                 // J_U
     }
   }
   task_active_ = with_task;

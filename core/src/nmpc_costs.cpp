@@ -1,6 +1,7 @@
 // Residuals and analytic Jacobians of the NMPC cost (eq. 8b, 8d, 10, 11, 12).
 #include "obsloc/nmpc_costs.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "obsloc/observability.hpp"
@@ -137,6 +138,52 @@ bool SafeDistanceResidual::Evaluate(double const* const* p, double* r, double** 
     J[0][0] = has_direction ? -sqrt_w_ * p[0][0] / d : 0.0;
     J[0][1] = has_direction ? -sqrt_w_ * p[0][1] / d : 0.0;
     J[0][2] = 0.0;
+  }
+  return true;
+}
+
+StageCost::StageCost(std::unique_ptr<DynamicsResidual> dynamics) : dynamics_(std::move(dynamics)) {
+  set_num_residuals(3);
+  *mutable_parameter_block_sizes() = {3, 4, 3};
+}
+
+void StageCost::add(std::unique_ptr<ceres::CostFunction> part, On on) {
+  const int row = num_residuals();
+  set_num_residuals(row + part->num_residuals());
+  parts_.push_back(Part{std::move(part), on, row});
+}
+
+bool StageCost::Evaluate(double const* const* p, double* r, double** J) const {
+  constexpr int kSizes[3] = {3, 4, 3};
+  const int rows = num_residuals();
+  if (J != nullptr) {
+    for (int b = 0; b < 3; ++b)
+      if (J[b] != nullptr) std::fill(J[b], J[b] + rows * kSizes[b], 0.0);
+  }
+  // 8b: all three blocks, rows 0..2, written in place (row-major, the same layout).
+  if (!dynamics_->Evaluate(p, r, J)) return false;
+  double buffer[2][2 * 4];  // a part's Jacobians: at most 2 rows x 4 columns per block
+  for (const Part& part : parts_) {
+    const int m = part.cost->num_residuals();
+    const bool next = part.on == On::kNextState;
+    const double* sub_params[2] = {next ? p[2] : p[0], p[1]};
+    double* sub_jac[2] = {buffer[0], buffer[1]};
+    const int blocks[2] = {next ? 2 : 0, 1};
+    const int n_blocks = next ? 1 : 2;
+    double* jac_arg[2] = {nullptr, nullptr};
+    bool want = false;
+    for (int i = 0; i < n_blocks; ++i) {
+      if (J != nullptr && J[blocks[i]] != nullptr) {
+        jac_arg[i] = sub_jac[i];
+        want = true;
+      }
+    }
+    if (!part.cost->Evaluate(sub_params, r + part.row, want ? jac_arg : nullptr)) return false;
+    for (int i = 0; i < n_blocks && want; ++i) {
+      if (jac_arg[i] == nullptr) continue;
+      const int cols = kSizes[blocks[i]];
+      std::copy(sub_jac[i], sub_jac[i] + m * cols, J[blocks[i]] + part.row * cols);
+    }
   }
   return true;
 }

@@ -3,7 +3,11 @@
 // the state block x_k = [x, y, psi] and the input block u_k = [v_i^x, v_i^y, v_j^x, v_j^y].
 #pragma once
 
+#include <memory>
+#include <vector>
+
 #include <Eigen/Core>
+#include <ceres/cost_function.h>
 #include <ceres/sized_cost_function.h>
 
 namespace obsloc {
@@ -94,6 +98,29 @@ class SafeDistanceResidual final : public ceres::SizedCostFunction<1, 3> {
 
  private:
   double d_safe_, sqrt_w_;
+};
+
+// All the residuals of one stage in one Ceres block, each still computed by its own functor
+// above: Ceres' work per Solve grows with the number of blocks, and one block per stage
+// has the same Jacobian sparsity as four. Rows: 8b (3), then those of the optional parts in
+// the order given; parameters x_k, u_k, x_{k+1}. A part's `on` says which of the three it
+// reads (x_k and u_k: J_O; x_{k+1}: J_C, 8d, 8f).
+class StageCost final : public ceres::CostFunction {
+ public:
+  enum class On { kStateInput, kNextState };
+  StageCost(std::unique_ptr<DynamicsResidual> dynamics);
+  void add(std::unique_ptr<ceres::CostFunction> part, On on);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  struct Part {
+    std::unique_ptr<ceres::CostFunction> cost;
+    On on;
+    int row;
+  };
+  std::unique_ptr<DynamicsResidual> dynamics_;
+  std::vector<Part> parts_;
 };
 
 }  // namespace obsloc
