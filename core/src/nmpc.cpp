@@ -246,7 +246,7 @@ Input NmpcController::command(const ControllerInput& in, ControllerStatus& statu
     }
   }
   status.solver_failures = failures_;
-  status.cost = plan_cost();
+  status.cost = report.ok ? report.cost : plan_cost();  // Solve already evaluated it
   status.cost_observability = plan_observability_cost();
   fill_violations(status);
   const Eigen::Vector4d u0 = clip(u_[0], params_.v_min, params_.v_max);
