@@ -62,6 +62,7 @@ TEST(NmpcCosts, AnalyticJacobiansMatchNumericDifferentiation) {
     const double w = std::sqrt(2.0);
     expect_jacobians_match(TrackingResidual(&ref, &w), {x}, "J_C");
     expect_jacobians_match(SmoothingResidual(0.5), {u, u1}, "J_U");
+    expect_jacobians_match(InputBoundResidual(-0.5, 0.5, 1e4), {u}, "8e");
     std::vector<double> close{0.03, -0.05, 0.2};
     expect_jacobians_match(SafeDistanceResidual(0.1, 1e4), {close}, "8d");
     // The stage block composes them; x_{k+1} placed so that 8d, 8f and J_C are all active.

@@ -96,36 +96,6 @@ bool SmoothingResidual::Evaluate(double const* const* p, double* r, double** J) 
   return true;
 }
 
-InputBoundResidual::InputBoundResidual(double v_min, double v_max, double weight)
-    : v_min_(v_min), v_max_(v_max), sqrt_w_(std::sqrt(weight)) {}
-
-bool InputBoundResidual::Evaluate(double const* const* p, double* r, double** J) const {
-  for (int i = 0; i < 4; ++i) {
-    const double u = p[0][i];
-    const double excess = u > v_max_ ? u - v_max_ : (u < v_min_ ? u - v_min_ : 0.0);
-    r[i] = sqrt_w_ * excess;
-    if (J != nullptr && J[0] != nullptr) {
-      for (int j = 0; j < 4; ++j) J[0][4 * i + j] = (i == j && excess != 0.0) ? sqrt_w_ : 0.0;
-    }
-  }
-  return true;
-}
-
-PositionBoundResidual::PositionBoundResidual(double p_min, double p_max, double weight)
-    : p_min_(p_min), p_max_(p_max), sqrt_w_(std::sqrt(weight)) {}
-
-bool PositionBoundResidual::Evaluate(double const* const* p, double* r, double** J) const {
-  for (int i = 0; i < 2; ++i) {
-    const double v = p[0][i];
-    const double excess = v > p_max_ ? v - p_max_ : (v < p_min_ ? v - p_min_ : 0.0);
-    r[i] = sqrt_w_ * excess;
-    if (J != nullptr && J[0] != nullptr) {
-      for (int j = 0; j < 3; ++j) J[0][3 * i + j] = (i == j && excess != 0.0) ? sqrt_w_ : 0.0;
-    }
-  }
-  return true;
-}
-
 SafeDistanceResidual::SafeDistanceResidual(double d_safe, double weight)
     : d_safe_(d_safe), sqrt_w_(std::sqrt(weight)) {}
 

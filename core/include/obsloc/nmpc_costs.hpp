@@ -3,6 +3,7 @@
 // the state block x_k = [x, y, psi] and the input block u_k = [v_i^x, v_i^y, v_j^x, v_j^y].
 #pragma once
 
+#include <cmath>
 #include <memory>
 #include <vector>
 
@@ -65,29 +66,35 @@ class SmoothingResidual final : public ceres::SizedCostFunction<4, 4, 4> {
   double sqrt_w_;
 };
 
-// 8e as a penalty: sqrt(w) (u - v_max)+ and sqrt(w) (v_min - u)+ per component.
-// Parameters: u_k.
-class InputBoundResidual final : public ceres::SizedCostFunction<4, 4> {
+// A hinge penalty keeping the first kRows entries of one parameter block inside [lo, hi]:
+// sqrt(w) (v - hi)+ and sqrt(w) (v - lo)- per entry.
+template <int kRows, int kBlockSize>
+class BoxPenaltyResidual final : public ceres::SizedCostFunction<kRows, kBlockSize> {
  public:
-  InputBoundResidual(double v_min, double v_max, double weight);
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
+  BoxPenaltyResidual(double lo, double hi, double weight)
+      : lo_(lo), hi_(hi), sqrt_w_(std::sqrt(weight)) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    for (int i = 0; i < kRows; ++i) {
+      const double v = p[0][i];
+      const double excess = v > hi_ ? v - hi_ : (v < lo_ ? v - lo_ : 0.0);
+      r[i] = sqrt_w_ * excess;
+      if (J != nullptr && J[0] != nullptr) {
+        for (int j = 0; j < kBlockSize; ++j) {
+          J[0][kBlockSize * i + j] = (i == j && excess != 0.0) ? sqrt_w_ : 0.0;
+        }
+      }
+    }
+    return true;
+  }
 
  private:
-  double v_min_, v_max_, sqrt_w_;
+  double lo_, hi_, sqrt_w_;
 };
 
-// 8f as a penalty: sqrt(w) (p_i - p_max)+ and sqrt(w) (p_min - p_i)+ on x and y.
-// Parameters: x_k.
-class PositionBoundResidual final : public ceres::SizedCostFunction<2, 3> {
- public:
-  PositionBoundResidual(double p_min, double p_max, double weight);
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
-
- private:
-  double p_min_, p_max_, sqrt_w_;
-};
+// 8e as a penalty on u_k = [v_i^x, v_i^y, v_j^x, v_j^y]: [v_min, v_max] per component.
+using InputBoundResidual = BoxPenaltyResidual<4, 4>;
+// 8f as a penalty on the position of x_k: [p_min, p_max] on x and on y.
+using PositionBoundResidual = BoxPenaltyResidual<2, 3>;
 
 // 8d as a penalty: sqrt(w) max(0, d_safe - ||p_k||). Parameters: x_k.
 class SafeDistanceResidual final : public ceres::SizedCostFunction<1, 3> {
