@@ -121,11 +121,14 @@ SimNode::SimNode(lcm::LCM& lcm, const LoadedConfig& config, const SimNodeOptions
   }
   if (options.duration) total_steps_ = std::llround(*options.duration / cfg.trial.dt);
   if (!(options.speed > 0.0)) throw std::invalid_argument("sim node: speed must be > 0");
-  lcm_.subscribe(channel::kVelocityCommand, &SimNode::on_command, this)
-      ->setQueueCapacity(kQueueCapacity);
+  subscriptions_.push_back(lcm_.subscribe(channel::kVelocityCommand, &SimNode::on_command, this));
+  subscriptions_.back()->setQueueCapacity(kQueueCapacity);
 }
 
-SimNode::~SimNode() = default;
+// The LCM handle outlives the node: its handlers must not point at a destroyed node.
+SimNode::~SimNode() {
+  for (lcm::Subscription* sub : subscriptions_) lcm_.unsubscribe(sub);
+}
 
 template <class Msg>
 void SimNode::publish(const char* channel, const Msg& msg) {
@@ -227,15 +230,18 @@ EstimatorNode::EstimatorNode(lcm::LCM& lcm, const Config& config,
                              const EstimatorNodeOptions& options)
     : lcm_(lcm), config_(config), options_(options) {
   reset();
-  lcm_.subscribe(channel::kOdometryI, &EstimatorNode::on_odometry, this)
-      ->setQueueCapacity(kQueueCapacity);
-  lcm_.subscribe(channel::kOdometryJ, &EstimatorNode::on_odometry, this)
-      ->setQueueCapacity(kQueueCapacity);
-  lcm_.subscribe(channel::kRange, &EstimatorNode::on_range, this)
-      ->setQueueCapacity(kQueueCapacity);
+  subscriptions_.push_back(lcm_.subscribe(channel::kOdometryI, &EstimatorNode::on_odometry, this));
+  subscriptions_.back()->setQueueCapacity(kQueueCapacity);
+  subscriptions_.push_back(lcm_.subscribe(channel::kOdometryJ, &EstimatorNode::on_odometry, this));
+  subscriptions_.back()->setQueueCapacity(kQueueCapacity);
+  subscriptions_.push_back(lcm_.subscribe(channel::kRange, &EstimatorNode::on_range, this));
+  subscriptions_.back()->setQueueCapacity(kQueueCapacity);
 }
 
-EstimatorNode::~EstimatorNode() = default;
+// The LCM handle outlives the node: its handlers must not point at a destroyed node.
+EstimatorNode::~EstimatorNode() {
+  for (lcm::Subscription* sub : subscriptions_) lcm_.unsubscribe(sub);
+}
 
 void EstimatorNode::reset() {
   runner_ = std::make_unique<EstimatorRunner>(config_, options_.range_stale_s);
@@ -395,17 +401,20 @@ ControllerNode::ControllerNode(lcm::LCM& lcm, const LoadedConfig& config,
       options_(options),
       controller_(make_controller(options.controller, config.config, options.seed)),
       config_task_(config.config.task) {
-  lcm_.subscribe(channel::kRelativeEstimate, &ControllerNode::on_estimate, this)
-      ->setQueueCapacity(kQueueCapacity);
+  subscriptions_.push_back(lcm_.subscribe(channel::kRelativeEstimate, &ControllerNode::on_estimate, this));
+  subscriptions_.back()->setQueueCapacity(kQueueCapacity);
   // With a task of its own the node publishes FORMATION_REFERENCE itself (and would hear
   // its own messages); without one, an external task layer may send references.
   if (!config_task_.active()) {
-    lcm_.subscribe(channel::kFormationReference, &ControllerNode::on_reference, this)
-        ->setQueueCapacity(kQueueCapacity);
+    subscriptions_.push_back(lcm_.subscribe(channel::kFormationReference, &ControllerNode::on_reference, this));
+    subscriptions_.back()->setQueueCapacity(kQueueCapacity);
   }
 }
 
-ControllerNode::~ControllerNode() = default;
+// The LCM handle outlives the node: its handlers must not point at a destroyed node.
+ControllerNode::~ControllerNode() {
+  for (lcm::Subscription* sub : subscriptions_) lcm_.unsubscribe(sub);
+}
 
 template <class Msg>
 void ControllerNode::publish(const char* channel, const Msg& msg) {

@@ -24,6 +24,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -36,6 +37,7 @@
 #include "obsloc/relative_estimate_t.hpp"
 
 namespace lcm {
+class Subscription;
 class LCM;
 class ReceiveBuffer;
 }  // namespace lcm
@@ -111,6 +113,7 @@ class SimNode {
   void publish(const char* channel, const Msg& msg);
 
   lcm::LCM& lcm_;
+  std::vector<lcm::Subscription*> subscriptions_;  // undone by the destructor
   LoadedConfig config_;
   SimNodeOptions options_;
   std::unique_ptr<Simulator> sim_;
@@ -167,6 +170,7 @@ class EstimatorNode {
   WallClock::time_point deadline() const;
 
   lcm::LCM& lcm_;
+  std::vector<lcm::Subscription*> subscriptions_;  // undone by the destructor
   Config config_;
   EstimatorNodeOptions options_;
   std::unique_ptr<EstimatorRunner> runner_;
@@ -226,6 +230,7 @@ class ControllerNode {
   void publish(const char* channel, const Msg& msg);
 
   lcm::LCM& lcm_;
+  std::vector<lcm::Subscription*> subscriptions_;  // undone by the destructor
   LoadedConfig config_;
   ControllerNodeOptions options_;
   std::unique_ptr<Controller> controller_;
