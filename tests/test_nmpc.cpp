@@ -53,32 +53,35 @@ TEST(NmpcCosts, AnalyticJacobiansMatchNumericDifferentiation) {
   Rng rng(3);
   for (int trial = 0; trial < 20; ++trial) {
     auto r = [&](double lo, double hi) { return rng.uniform(lo, hi); };
-    std::vector<double> x{r(-3, 3), r(-3, 3), r(-3, 3)}, u{r(-2, 2), r(-2, 2), r(-2, 2), r(-2, 2)};
-    std::vector<double> x1{r(-3, 3), r(-3, 3), r(-3, 3)}, u1{r(-2, 2), r(-2, 2), r(-2, 2), r(-2, 2)};
-    expect_jacobians_match(DynamicsResidual(0.02, 1e4), {x, u, x1}, "8b");
-    expect_jacobians_match(ObservabilityResidual(0.021, 0.001, 1.0), {x, u}, "J_O");
-    expect_jacobians_match(ObservabilityResidual(0.021, 0.001, 1.0, true), {x, u}, "J_O / d^3");
+    // Positions p_k = [x, y]; the horizon's yaw psi is data the residuals read.
+    const double psi = r(-3, 3);
+    std::vector<double> x{r(-3, 3), r(-3, 3)}, u{r(-2, 2), r(-2, 2), r(-2, 2), r(-2, 2)};
+    std::vector<double> x1{r(-3, 3), r(-3, 3)}, u1{r(-2, 2), r(-2, 2), r(-2, 2), r(-2, 2)};
+    expect_jacobians_match(DynamicsResidual(0.02, 1e4, &psi), {x, u, x1}, "8b");
+    expect_jacobians_match(ObservabilityResidual(0.021, 0.001, 1.0, &psi), {x, u}, "J_O");
+    expect_jacobians_match(ObservabilityResidual(0.021, 0.001, 1.0, &psi, true), {x, u}, "J_O / d^3");
     const Eigen::Vector2d ref(1.0, 1.0);
     const double w = std::sqrt(2.0);
     expect_jacobians_match(TrackingResidual(&ref, &w), {x}, "J_C");
     expect_jacobians_match(SmoothingResidual(0.5), {u, u1}, "J_U");
     expect_jacobians_match(InputBoundResidual(-0.5, 0.5, 1e4), {u}, "8e");
-    std::vector<double> close{0.03, -0.05, 0.2};
+    std::vector<double> close{0.03, -0.05};
     expect_jacobians_match(SafeDistanceResidual(0.1, 1e4), {close}, "8d");
-    // The stage block composes them; x_{k+1} placed so that 8d, 8f and J_C are all active.
-    StageCost stage(std::make_unique<DynamicsResidual>(0.02, 1e4));
-    stage.add(std::make_unique<ObservabilityResidual>(0.021, 0.001, 1.0), StageCost::On::kStateInput);
+    // The stage block composes them; p_{k+1} placed so that 8d, 8f and J_C are all active.
+    StageCost stage(std::make_unique<DynamicsResidual>(0.02, 1e4, &psi));
+    stage.add(std::make_unique<ObservabilityResidual>(0.021, 0.001, 1.0, &psi), StageCost::On::kStateInput);
     stage.add(std::make_unique<TrackingResidual>(&ref, &w), StageCost::On::kNextState);
     stage.add(std::make_unique<SafeDistanceResidual>(0.1, 1e4), StageCost::On::kNextState);
     stage.add(std::make_unique<PositionBoundResidual>(-0.04, 0.02, 1e4), StageCost::On::kNextState);
-    EXPECT_EQ(stage.num_residuals(), 3 + 1 + 2 + 1 + 2);
+    EXPECT_EQ(stage.num_residuals(), 2 + 1 + 2 + 1 + 2);
     expect_jacobians_match(stage, {x, u, close}, "stage");
   }
 }
 
 TEST(NmpcCosts, ObservabilityResidualUsesTheAbsoluteValue) {
-  ObservabilityResidual r(0.021, 0.001, 1.0);
-  const State x(1.0, 0.5, 0.3);
+  const double psi = 0.3;
+  ObservabilityResidual r(0.021, 0.001, 1.0, &psi);
+  const State x(1.0, 0.5, psi);
   PlanarInput v(1.0, 0.2, -0.3, 1.1);
   const double fo = f_O(x, v);
   ASSERT_GT(std::abs(fo), 0.1);

@@ -49,7 +49,8 @@ void NmpcController::build_problem(bool with_task) {
   const int n = params_.horizon;
   const NmpcParams& p = params_;
 
-  for (int k = 0; k <= n; ++k) problem_->AddParameterBlock(x_[k].data(), 3);
+  // The position blocks are the first two entries of each x_k; psi (x_k[2]) is data.
+  for (int k = 0; k <= n; ++k) problem_->AddParameterBlock(x_[k].data(), 2);
   problem_->SetParameterBlockConstant(x_[0].data());  // 8c
   for (int k = 0; k < n; ++k) {
     problem_->AddParameterBlock(u_[k].data(), 4);
@@ -80,9 +81,10 @@ void NmpcController::build_problem(bool with_task) {
   using On = StageCost::On;
   for (int k = 0; k < n; ++k) {
     auto stage = std::make_unique<StageCost>(
-        std::make_unique<DynamicsResidual>(p.dt, p.dynamics_weight));                       // 8b
+        std::make_unique<DynamicsResidual>(p.dt, p.dynamics_weight, &psi_));                // 8b
     if (p.w_O > 0.0) {
-      stage->add(std::make_unique<ObservabilityResidual>(p.a_O, p.eps_O, p.w_O, p.observability_over_d3),
+      stage->add(std::make_unique<ObservabilityResidual>(p.a_O, p.eps_O, p.w_O, &psi_,
+                                                         p.observability_over_d3),
                  On::kStateInput);                                                          // J_O
     }
     if (with_task) {
@@ -148,6 +150,7 @@ void NmpcController::prepare(const ControllerInput& in) {
   if (in.covariance.topLeftCorner<2, 2>().trace() < params_.saturate_above_trace_P) {
     x_[0].head<2>() = in.estimate.head<2>();  // converged: no blind spot outside the box
   }
+  psi_ = x_[0][2];  // constant over the horizon (zero yaw rates)
   if (with_task) {
     double w = in.task->weight();
     if (params_.w_C_follows_trace_P) {

@@ -9,44 +9,38 @@
 
 namespace obsloc {
 
-using RowMajor3x3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
-using RowMajor3x4 = Eigen::Matrix<double, 3, 4, Eigen::RowMajor>;
+using RowMajor2x2 = Eigen::Matrix<double, 2, 2, Eigen::RowMajor>;
+using RowMajor2x4 = Eigen::Matrix<double, 2, 4, Eigen::RowMajor>;
 
-DynamicsResidual::DynamicsResidual(double dt, double weight)
-    : dt_(dt), sqrt_w_(std::sqrt(weight)) {}
+DynamicsResidual::DynamicsResidual(double dt, double weight, const double* psi)
+    : dt_(dt), sqrt_w_(std::sqrt(weight)), psi_(psi) {}
 
 bool DynamicsResidual::Evaluate(double const* const* p, double* r, double** J) const {
-  const Eigen::Map<const Eigen::Vector3d> x(p[0]);
+  const Eigen::Map<const Eigen::Vector2d> pos(p[0]);
   const Eigen::Map<const Eigen::Vector4d> v(p[1]);
-  const Eigen::Map<const Eigen::Vector3d> x_next(p[2]);
-  const double c = std::cos(x[2]), s = std::sin(x[2]);
-  // Eq. 1 with zero yaw rates.
-  const Eigen::Vector3d f(c * v[2] - s * v[3] - v[0], s * v[2] + c * v[3] - v[1], 0.0);
-  Eigen::Map<Eigen::Vector3d>{r} = sqrt_w_ * (x_next - x - f * dt_);
+  const Eigen::Map<const Eigen::Vector2d> pos_next(p[2]);
+  const double c = std::cos(*psi_), s = std::sin(*psi_);
+  // Eq. 1 with zero yaw rates (psi constant).
+  const Eigen::Vector2d f(c * v[2] - s * v[3] - v[0], s * v[2] + c * v[3] - v[1]);
+  Eigen::Map<Eigen::Vector2d>{r} = sqrt_w_ * (pos_next - pos - f * dt_);
   if (J == nullptr) return true;
-  if (J[0] != nullptr) {
-    Eigen::Map<RowMajor3x3> j(J[0]);
-    j.setIdentity();
-    j(0, 2) += dt_ * (-s * v[2] - c * v[3]);  // -(I + df/dx dt)
-    j(1, 2) += dt_ * (c * v[2] - s * v[3]);
-    j *= -sqrt_w_;
-  }
+  if (J[0] != nullptr) Eigen::Map<RowMajor2x2>{J[0]} = -sqrt_w_ * RowMajor2x2::Identity();
   if (J[1] != nullptr) {
-    Eigen::Map<RowMajor3x4> j(J[1]);
+    Eigen::Map<RowMajor2x4> j(J[1]);
     j << -1.0, 0.0, c, -s,
-         0.0, -1.0, s, c,
-         0.0, 0.0, 0.0, 0.0;
+         0.0, -1.0, s, c;
     j *= -sqrt_w_ * dt_;
   }
-  if (J[2] != nullptr) Eigen::Map<RowMajor3x3>{J[2]} = sqrt_w_ * RowMajor3x3::Identity();
+  if (J[2] != nullptr) Eigen::Map<RowMajor2x2>{J[2]} = sqrt_w_ * RowMajor2x2::Identity();
   return true;
 }
 
-ObservabilityResidual::ObservabilityResidual(double a_O, double eps_O, double w_O, bool over_d3)
-    : a_O_(a_O), eps_O_(eps_O), sqrt_w_(std::sqrt(w_O)), over_d3_(over_d3) {}
+ObservabilityResidual::ObservabilityResidual(double a_O, double eps_O, double w_O,
+                                             const double* psi, bool over_d3)
+    : a_O_(a_O), eps_O_(eps_O), sqrt_w_(std::sqrt(w_O)), psi_(psi), over_d3_(over_d3) {}
 
 bool ObservabilityResidual::Evaluate(double const* const* p, double* r, double** J) const {
-  const State x(p[0][0], p[0][1], p[0][2]);
+  const State x(p[0][0], p[0][1], *psi_);
   const PlanarInput v(p[1][0], p[1][1], p[1][2], p[1][3]);
   Eigen::Matrix<double, 1, 7> grad;
   double f = f_O(x, v, J != nullptr ? &grad : nullptr);
@@ -66,7 +60,7 @@ bool ObservabilityResidual::Evaluate(double const* const* p, double* r, double**
   if (J == nullptr) return true;
   const double sign = f > 0.0 ? 1.0 : (f < 0.0 ? -1.0 : 0.0);
   const Eigen::Matrix<double, 1, 7> dr = -sqrt_w_ * a_O_ * sign / (denom * denom) * grad;
-  if (J[0] != nullptr) Eigen::Map<Eigen::RowVector3d>{J[0]} = dr.head<3>();
+  if (J[0] != nullptr) Eigen::Map<Eigen::RowVector2d>{J[0]} = dr.head<2>();
   if (J[1] != nullptr) Eigen::Map<Eigen::RowVector4d>{J[1]} = dr.tail<4>();
   return true;
 }
@@ -78,9 +72,9 @@ bool TrackingResidual::Evaluate(double const* const* p, double* r, double** J) c
   r[0] = *sqrt_w_ * (p[0][0] - (*reference_)[0]);
   r[1] = *sqrt_w_ * (p[0][1] - (*reference_)[1]);
   if (J != nullptr && J[0] != nullptr) {
-    double* j = J[0];  // 2 x 3, row-major
-    j[0] = *sqrt_w_; j[1] = 0.0; j[2] = 0.0;
-    j[3] = 0.0; j[4] = *sqrt_w_; j[5] = 0.0;
+    double* j = J[0];  // 2 x 2, row-major
+    j[0] = *sqrt_w_; j[1] = 0.0;
+    j[2] = 0.0; j[3] = *sqrt_w_;
   }
   return true;
 }
@@ -107,14 +101,13 @@ bool SafeDistanceResidual::Evaluate(double const* const* p, double* r, double** 
     const bool has_direction = active && d > 1e-12;
     J[0][0] = has_direction ? -sqrt_w_ * p[0][0] / d : 0.0;
     J[0][1] = has_direction ? -sqrt_w_ * p[0][1] / d : 0.0;
-    J[0][2] = 0.0;
   }
   return true;
 }
 
 StageCost::StageCost(std::unique_ptr<DynamicsResidual> dynamics) : dynamics_(std::move(dynamics)) {
-  set_num_residuals(3);
-  *mutable_parameter_block_sizes() = {3, 4, 3};
+  set_num_residuals(2);
+  *mutable_parameter_block_sizes() = {2, 4, 2};
 }
 
 void StageCost::add(std::unique_ptr<ceres::CostFunction> part, On on) {
@@ -124,13 +117,13 @@ void StageCost::add(std::unique_ptr<ceres::CostFunction> part, On on) {
 }
 
 bool StageCost::Evaluate(double const* const* p, double* r, double** J) const {
-  constexpr int kSizes[3] = {3, 4, 3};
+  constexpr int kSizes[3] = {2, 4, 2};
   const int rows = num_residuals();
   if (J != nullptr) {
     for (int b = 0; b < 3; ++b)
       if (J[b] != nullptr) std::fill(J[b], J[b] + rows * kSizes[b], 0.0);
   }
-  // 8b: all three blocks, rows 0..2, written in place (row-major, the same layout).
+  // 8b: all three blocks, rows 0..1, written in place (row-major, the same layout).
   if (!dynamics_->Evaluate(p, r, J)) return false;
   double buffer[2][2 * 4];  // a part's Jacobians: at most 2 rows x 4 columns per block
   for (const Part& part : parts_) {

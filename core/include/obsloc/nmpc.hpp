@@ -75,7 +75,8 @@ class NmpcController : public Controller {
   NmpcParams params_;
   double control_dt_;
   std::unique_ptr<ceres::Problem> problem_;
-  std::vector<Eigen::Vector3d> x_;       // x_0 .. x_N (parameter blocks)
+  std::vector<Eigen::Vector3d> x_;       // x_0 .. x_N; [x, y] of each is a parameter block
+  double psi_ = 0.0;                     // the horizon's relative yaw (residual data)
   std::vector<Eigen::Vector4d> u_;       // u_0 .. u_{N-1} (parameter blocks)
   std::vector<Eigen::Vector4d> shifted_; // the warm start: the fallback plan
   std::vector<Eigen::Vector2d> reference_;  // p~_k for J_C, k = 0..N

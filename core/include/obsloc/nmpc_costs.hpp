@@ -1,6 +1,9 @@
 // The residuals of the NMPC's least-squares problem (paper eq. 8-12), as Ceres cost
 // functions with analytic Jacobians. One stage k of the multiple-shooting horizon has
-// the state block x_k = [x, y, psi] and the input block u_k = [v_i^x, v_i^y, v_j^x, v_j^y].
+// the position block p_k = [x, y] and the input block u_k = [v_i^x, v_i^y, v_j^x, v_j^y].
+// The relative yaw psi is no parameter: with zero yaw rates (eq. 1) it stays at its initial
+// value over the horizon, so the residuals read it from storage the controller sets once
+// per solve (350 -> 300 unknowns at N = 50, and a narrower band in the normal equations).
 #pragma once
 
 #include <cmath>
@@ -13,38 +16,41 @@
 
 namespace obsloc {
 
-// 8b: the gap of the forward-Euler dynamics, sqrt(w) (x_{k+1} - x_k - f(x_k, u_k) dt).
-// Parameters: x_k, u_k, x_{k+1}.
-class DynamicsResidual final : public ceres::SizedCostFunction<3, 3, 4, 3> {
+// 8b: the gap of the forward-Euler dynamics, sqrt(w) (p_{k+1} - p_k - f(p_k, psi, u_k) dt).
+// Parameters: p_k, u_k, p_{k+1}.
+class DynamicsResidual final : public ceres::SizedCostFunction<2, 2, 4, 2> {
  public:
-  DynamicsResidual(double dt, double weight);
+  DynamicsResidual(double dt, double weight, const double* psi);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
  private:
   double dt_, sqrt_w_;
+  const double* psi_;
 };
 
 // J_O (eq. 10): sqrt(w_O) a_O / (|f_O(x_k, u_k)| + eps_O). The absolute value: eq. 10 as
 // printed, a_O / (f_O + eps_O), is singular where f_O = -eps_O and rewards negative f_O,
 // yet det O < 0 is as observable as det O > 0; |f_O| makes both signs equally good.
-// Parameters: x_k, u_k.
+// Parameters: p_k, u_k.
 // With `over_d3`, f_O / d^3 takes the place of f_O: det O of the range d itself (eq. 2)
 // rather than of d^2 / 2 (eq. 6), which does not reward distance for its own sake.
-class ObservabilityResidual final : public ceres::SizedCostFunction<1, 3, 4> {
+class ObservabilityResidual final : public ceres::SizedCostFunction<1, 2, 4> {
  public:
-  ObservabilityResidual(double a_O, double eps_O, double w_O, bool over_d3 = false);
+  ObservabilityResidual(double a_O, double eps_O, double w_O, const double* psi,
+                        bool over_d3 = false);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
  private:
   double a_O_, eps_O_, sqrt_w_;
+  const double* psi_;
   bool over_d3_;
 };
 
 // J_C (eq. 11): sqrt(w_C) (p_k - p~_k). The reference and the weight are read from
-// storage that the controller updates every step. Parameters: x_k.
-class TrackingResidual final : public ceres::SizedCostFunction<2, 3> {
+// storage that the controller updates every step. Parameters: p_k.
+class TrackingResidual final : public ceres::SizedCostFunction<2, 2> {
  public:
   TrackingResidual(const Eigen::Vector2d* reference, const double* sqrt_w_C);
   bool Evaluate(double const* const* parameters, double* residuals,
@@ -93,11 +99,11 @@ class BoxPenaltyResidual final : public ceres::SizedCostFunction<kRows, kBlockSi
 
 // 8e as a penalty on u_k = [v_i^x, v_i^y, v_j^x, v_j^y]: [v_min, v_max] per component.
 using InputBoundResidual = BoxPenaltyResidual<4, 4>;
-// 8f as a penalty on the position of x_k: [p_min, p_max] on x and on y.
-using PositionBoundResidual = BoxPenaltyResidual<2, 3>;
+// 8f as a penalty on p_k: [p_min, p_max] on x and on y.
+using PositionBoundResidual = BoxPenaltyResidual<2, 2>;
 
-// 8d as a penalty: sqrt(w) max(0, d_safe - ||p_k||). Parameters: x_k.
-class SafeDistanceResidual final : public ceres::SizedCostFunction<1, 3> {
+// 8d as a penalty: sqrt(w) max(0, d_safe - ||p_k||). Parameters: p_k.
+class SafeDistanceResidual final : public ceres::SizedCostFunction<1, 2> {
  public:
   SafeDistanceResidual(double d_safe, double weight);
   bool Evaluate(double const* const* parameters, double* residuals,
@@ -109,9 +115,9 @@ class SafeDistanceResidual final : public ceres::SizedCostFunction<1, 3> {
 
 // All the residuals of one stage in one Ceres block, each still computed by its own functor
 // above: Ceres' work per Solve grows with the number of blocks, and one block per stage
-// has the same Jacobian sparsity as four. Rows: 8b (3), then those of the optional parts in
-// the order given; parameters x_k, u_k, x_{k+1}. A part's `on` says which of the three it
-// reads (x_k and u_k: J_O; x_{k+1}: J_C, 8d, 8f).
+// has the same Jacobian sparsity as four. Rows: 8b (2), then those of the optional parts in
+// the order given; parameters p_k, u_k, p_{k+1}. A part's `on` says which of the three it
+// reads (p_k and u_k: J_O; p_{k+1}: J_C, 8d, 8f).
 class StageCost final : public ceres::CostFunction {
  public:
   enum class On { kStateInput, kNextState };
