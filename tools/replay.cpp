@@ -24,6 +24,24 @@ long sum(const std::map<std::string, long>& m) {
   return n;
 }
 
+// The reader's first few messages (CSV skips; LCM damage and dropped events), then, for an
+// LCM log, one line of totals when anything was dropped or damaged.
+void print_read_warnings(const std::string& cmd, const FlightLog& log) {
+  const bool lcm = log.stats.format == "lcm";
+  for (const auto& w : log.stats.warnings) log_line(cmd + (lcm ? ": warning: " : ": skipped: ") + w);
+  if (!lcm) return;
+  const long dropped = sum(log.stats.malformed) + sum(log.stats.invalid);
+  std::int64_t bytes = 0;
+  for (const auto& d : log.stats.damage) bytes += d.skipped;
+  if (dropped > 0 || !log.stats.damage.empty()) {
+    log_line(fmt::format("{}: warning: {}: {} undecodable and {} invalid messages dropped; {} "
+                         "damaged stretches ({} bytes){}",
+                         cmd, log.source, sum(log.stats.malformed), sum(log.stats.invalid),
+                         log.stats.damage.size(), bytes,
+                         log.stats.truncated ? ", the log is truncated" : ""));
+  }
+}
+
 }  // namespace
 
 int run_replay(const ReplayCmdOptions& o) {
@@ -53,7 +71,7 @@ int run_replay(const ReplayCmdOptions& o) {
   }
   write_json_file(dir / "replay.json", r.report);
 
-  for (const auto& w : log.stats.warnings) log_line("obsloc replay: skipped: " + w);
+  print_read_warnings("obsloc replay", log);
   const long skipped_rows = sum(log.stats.skipped_rows), skipped_values = sum(log.stats.skipped_values);
   const long dropped = sum(log.stats.malformed) + sum(log.stats.invalid);
   log_line(fmt::format(
@@ -70,6 +88,7 @@ int run_export_csv(const ExportCmdOptions& o) {
     throw FlightLogError(fmt::format("{}: not an LCM event log", o.log));
   }
   const FlightLog log = read_lcm_flight_log(o.log);
+  print_read_warnings("obsloc export-csv", log);
   if (o.out.empty()) {
     write_flight_csv(log, std::cout);
     std::cout.flush();

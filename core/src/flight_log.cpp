@@ -8,11 +8,12 @@
 #include <cstdlib>
 #include <fstream>
 #include <functional>
+#include <memory>
 #include <sstream>
 
 #include <fmt/format.h>
-#include <lcm/lcm-cpp.hpp>
 
+#include "obsloc/event_log.hpp"
 #include "obsloc/messages.hpp"
 
 namespace obsloc {
@@ -86,6 +87,14 @@ nlohmann::ordered_json FlightLogStats::to_json() const {
   j["other_channels"] = other_channels;
   j["ignored_columns"] = ignored_columns;
   j["truncated"] = truncated;
+  if (format == "lcm") {
+    nlohmann::ordered_json d = nlohmann::ordered_json::array();
+    for (const auto& x : damage) {
+      d.push_back({{"offset", x.offset}, {"events_before", x.events_before},
+                   {"skipped_bytes", x.skipped}, {"at_end", x.at_end}, {"what", x.what}});
+    }
+    j["damage"] = d;
+  }
   return j;
 }
 
@@ -101,9 +110,14 @@ const std::vector<std::string>& flight_csv_columns() {
 
 bool is_lcm_log(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  unsigned char b[4] = {0, 0, 0, 0};
-  in.read(reinterpret_cast<char*>(b), 4);
-  return in.gcount() == 4 && b[0] == 0xED && b[1] == 0xA1 && b[2] == 0xDA && b[3] == 0x01;
+  std::string head(65536, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  const std::string sync = "\xED\xA1\xDA\x01";
+  if (head.compare(0, 4, sync) == 0) return true;
+  // A damaged first event: binary bytes (a NUL: no CSV has one), then a sync word.
+  const auto at = head.find(sync);
+  return at != std::string::npos && head.find('\0') != std::string::npos;
 }
 
 // --- LCM event logs ------------------------------------------------------------------------
@@ -112,12 +126,15 @@ FlightLog read_lcm_flight_log(const std::string& path) {
   FlightLog log;
   log.source = path;
   log.stats.format = "lcm";
-  {
-    std::ifstream probe(path, std::ios::binary);
-    if (!probe) throw FlightLogError(fmt::format("{}: cannot open", path));
+  auto warn = [&](const std::string& msg) {
+    if (log.stats.warnings.size() < kMaxWarnings) log.stats.warnings.push_back(msg);
+  };
+  std::unique_ptr<EventLogReader> reader;
+  try {
+    reader = std::make_unique<EventLogReader>(path);
+  } catch (const std::runtime_error& e) {
+    throw FlightLogError(e.what());
   }
-  lcm::LogFile file(path, "r");
-  if (!file.good()) throw FlightLogError(fmt::format("{}: cannot open as an LCM log", path));
   std::map<std::int64_t, FlightSample> samples;
   auto sample_at = [&](std::int64_t utime) -> FlightSample& {
     FlightSample& s = samples[utime];
@@ -125,23 +142,38 @@ FlightLog read_lcm_flight_log(const std::string& path) {
     return s;
   };
   auto& st = log.stats;
-  FILE* fp = file.getFilePtr();
-  long good_end = 0;  // where the last whole event ended
-  while (const lcm::LogEvent* ev = file.readNextEvent()) {
+  EventLogEvent event;
+  const EventLogEvent* ev = &event;
+  // Damage (a cut or corrupt stretch) is reported where it is met, in file order.
+  std::size_t damage_seen = 0;
+  auto note_damage = [&] {
+    for (; damage_seen < reader->damage().size(); ++damage_seen) {
+      const EventLogDamage& d = reader->damage()[damage_seen];
+      st.damage.push_back({d.offset, d.events_before, d.skipped, d.at_end, d.what});
+      warn(d.describe(path));
+    }
+  };
+  while (reader->next(event)) {
+    note_damage();
     ++st.lines;
-    if (fp) good_end = std::ftell(fp);
     const std::string& ch = ev->channel;
-    const auto size = static_cast<std::size_t>(std::max(0, ev->datalen));
+    const std::size_t size = ev->data.size();
+    auto event_msg = [&](const std::string& problem) {
+      return fmt::format("{}: event {} (byte {}) on {}: {}; skipped", path, ev->index, ev->offset,
+                         ch, problem);
+    };
     // Decodes into m; counts malformed / invalid; true if usable.
     auto take = [&](auto& m) {
-      if (!decode_message(ev->data, size, m)) {
+      if (!decode_message(ev->data.data(), size, m)) {
         ++st.malformed[ch];
+        warn(event_msg("does not decode as " + std::string(std::decay_t<decltype(m)>::getTypeName())));
         return false;
       }
       if constexpr (!std::is_same_v<std::decay_t<decltype(m)>, trial_meta_t> &&
                     !std::is_same_v<std::decay_t<decltype(m)>, controller_status_t>) {
-        if (!invalid_reason(m).empty()) {
+        if (const std::string why = invalid_reason(m); !why.empty()) {
           ++st.invalid[ch];
+          warn(event_msg(why));
           return false;
         }
       }
@@ -153,6 +185,7 @@ FlightLog read_lcm_flight_log(const std::string& path) {
       const int robot = ch == channel::kOdometryI ? 0 : 1;
       if (m.robot != robot) {
         ++st.invalid[ch];
+        warn(event_msg(fmt::format("robot {} on the channel of robot {}", int{m.robot}, robot)));
         continue;
       }
       OdometryReading& o = sample_at(m.utime).odometry[robot];
@@ -198,9 +231,8 @@ FlightLog read_lcm_flight_log(const std::string& path) {
       ++st.other_channels[ch];
     }
   }
-  // readNextEvent() returns null at the end and at a cut-off event alike: bytes after the
-  // last whole event mean the log was cut (or has a damaged tail).
-  if (fp && std::fseek(fp, 0, SEEK_END) == 0 && good_end < std::ftell(fp)) st.truncated = true;
+  note_damage();
+  st.truncated = reader->truncated();
   bool any_odometry = false;
   log.samples.reserve(samples.size());
   for (auto& [utime, s] : samples) {
@@ -208,8 +240,11 @@ FlightLog read_lcm_flight_log(const std::string& path) {
     log.samples.push_back(std::move(s));
   }
   if (!any_odometry) {
-    throw FlightLogError(fmt::format("{}: no ODOMETRY_I / ODOMETRY_J messages in {} events", path,
-                                     st.lines));
+    std::string damage;
+    if (!st.damage.empty()) damage = "; " + reader->damage().front().describe(path);
+    throw FlightLogError(fmt::format("{}: no usable ODOMETRY_I / ODOMETRY_J messages in {} whole "
+                                     "events of {} bytes{}", path, st.lines, reader->file_size(),
+                                     damage));
   }
   auto by_time = [](const auto& a, const auto& b) { return a.utime < b.utime; };
   std::stable_sort(log.commands.begin(), log.commands.end(), by_time);

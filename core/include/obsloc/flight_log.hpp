@@ -57,8 +57,17 @@ struct FlightLogStats {
   std::map<std::string, long> duplicates;      // a second message for the same channel and time
   std::map<std::string, long> other_channels;  // channels replay does not use, counted
   std::vector<std::string> ignored_columns;    // CSV columns that are not in the format
-  std::vector<std::string> warnings;           // first few skip messages (file:line: ...)
+  std::vector<std::string> warnings;           // first few skip messages (file:line: ..., LCM:
+                                               // file: byte N / event K (byte N) on CHANNEL: ...)
   bool truncated = false;                      // LCM log ended inside an event
+  struct Damage {                              // LCM log: a cut or corrupt stretch
+    std::int64_t offset = 0;                   //   first bad byte
+    long events_before = 0;                    //   whole events read before it
+    std::int64_t skipped = 0;                  //   bytes skipped
+    bool at_end = false;                       //   true: the log ends there (truncated)
+    std::string what;                          //   what was wrong
+  };
+  std::vector<Damage> damage;                  // in file order (replay.json input.damage)
   nlohmann::ordered_json to_json() const;
 };
 
@@ -88,14 +97,17 @@ struct CsvReadOptions {
   bool skip_invalid = false;
 };
 
-// True if the file starts with the LCM event-log sync word.
+// True if the file starts with the LCM event-log sync word, or (a damaged first event) holds
+// binary bytes and a sync word within its first 64 KiB.
 bool is_lcm_log(const std::string& path);
 
 // Reads an LCM event log: ODOMETRY_I/J, RANGE and GROUND_TRUTH grouped by the messages' own
 // utime (not the log's receive timestamps); TRIAL_META, VELOCITY_COMMAND, CONTROLLER_STATUS
 // FORMATION_REFERENCE and RELATIVE_ESTIMATE kept; other channels counted and ignored.
-// Undecodable or invalid messages are counted and skipped. Throws FlightLogError if the
-// file cannot be opened or holds no odometry.
+// Undecodable or invalid messages are counted and skipped (the first few named in
+// stats.warnings with their event number, byte offset and channel). A cut or corrupt
+// stretch is skipped to the next good event and listed in stats.damage (event_log.hpp).
+// Throws FlightLogError if the file cannot be opened or holds no usable odometry.
 FlightLog read_lcm_flight_log(const std::string& path);
 
 // Reads a flight CSV (docs/flight-csv.md). Throws FlightLogError.
