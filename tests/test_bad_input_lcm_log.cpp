@@ -214,8 +214,8 @@ TEST(BadInputLcmLog, UndecodableAndInvalidMessagesNameEventByteAndChannel) {
   const std::size_t ev = 3 * 2 + 2;
   const auto payload = static_cast<std::size_t>(f.offsets[ev]) + 28 + std::string("RANGE").size();
   f.bytes[payload] ^= 0xff;
-  // Append a negative range and an odometry with an infinite value.
-  const Bytes absurd = event_bytes(50, "RANGE", enc(range_message(40000 + 1, -2.0)));
+  // Append an absurd range and one with an infinite value.
+  const Bytes absurd = event_bytes(50, "RANGE", enc(range_message(40000 + 1, 2e6)));
   f.bytes.insert(f.bytes.end(), absurd.begin(), absurd.end());
   const std::int64_t inf_at = static_cast<std::int64_t>(f.bytes.size());
   const Bytes inf = event_bytes(51, "ODOMETRY_J", enc(odometry_message(50000, 1, INFINITY, 0, 0, 1)));
@@ -230,7 +230,7 @@ TEST(BadInputLcmLog, UndecodableAndInvalidMessagesNameEventByteAndChannel) {
   EXPECT_THAT(w, HasSubstr(path + ": event 9 (byte " + std::to_string(f.offsets[ev]) +
                            ") on RANGE: does not decode as range_t; skipped"));
   EXPECT_THAT(w, HasSubstr("event 16 (byte "));
-  EXPECT_THAT(w, HasSubstr("on RANGE: negative range; skipped"));
+  EXPECT_THAT(w, HasSubstr("on RANGE: range above 100 km (impossible); skipped"));
   EXPECT_THAT(w, HasSubstr("event 17 (byte " + std::to_string(inf_at) +
                            ") on ODOMETRY_J: non-finite velocity; skipped"));
   ASSERT_EQ(log.samples.size(), 5u);  // the absurd range's time has no sample

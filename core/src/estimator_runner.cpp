@@ -28,6 +28,12 @@ RangeUpdate EstimatorRunner::advance(std::int64_t utime, const Input& u, double 
                                   " us is not after " + std::to_string(utime_) + " us");
     }
     const std::int64_t span = utime - utime_;
+    if (span > kMaxPredictionIntervalUs) {
+      throw std::invalid_argument("EstimatorRunner: time " + std::to_string(utime) + " us is " +
+                                  std::to_string(span / 1'000'000) + " s after the previous " +
+                                  std::to_string(utime_) +
+                                  " us (more than 3600 s: a broken clock or a corrupt time)");
+    }
     stats_.longest_interval_s = std::max(stats_.longest_interval_s, static_cast<double>(span) * 1e-6);
     // Sub-steps of at most trial.dt. One step: dt = span / 1e6 exactly as the trial's dt
     // (utime is llround(k dt 1e6), so span / 1e6 is the double nearest to dt).

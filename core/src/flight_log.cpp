@@ -13,6 +13,7 @@
 
 #include <fmt/format.h>
 
+#include "obsloc/estimator_runner.hpp"
 #include "obsloc/event_log.hpp"
 #include "obsloc/messages.hpp"
 
@@ -399,6 +400,13 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
                                                prev_line)));
       continue;
     }
+    if (!log.samples.empty() && utime - prev_utime > kMaxPredictionIntervalUs) {
+      const std::string reason = "time jump";
+      bad_row(reason, cell_msg(tc, fmt::format("{}: {} s after {} (line {}), more than 3600 s",
+                                               reason, (utime - prev_utime) / 1'000'000, prev_t,
+                                               prev_line)));
+      continue;
+    }
 
     FlightSample s;
     s.utime = utime;
@@ -413,6 +421,9 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
     s.range = number(Col::kRange, true);
     if (s.range && *s.range < 0.0) {
       bad_cell(static_cast<int>(Col::kRange), "negative range");
+      s.range.reset();
+    } else if (s.range && *s.range > kMaxRange) {
+      bad_cell(static_cast<int>(Col::kRange), "range above 100 km (impossible)");
       s.range.reset();
     }
     if (have_truth_cols) {

@@ -256,7 +256,18 @@ bool EstimatorNode::admit(std::int64_t t, const std::string& channel) {
   std::optional<std::int64_t> newest = pending_;
   if (!newest && runner_->started()) newest = runner_->utime();
   const bool behind = pending_ ? t < *pending_ : (runner_->started() && t <= runner_->utime());
-  if (!behind) return true;
+  if (!behind) {
+    // Far ahead (more than the runner predicts through): the clock jumped; start afresh.
+    if (newest && t - *newest > kMaxPredictionIntervalUs) {
+      ++clock_resets_;
+      if (options_.log) {
+        options_.log(fmt::format("estimator: clock jumped ahead ({:.3f} s -> {:.3f} s): new filter",
+                                 seconds_of(*newest), seconds_of(t)));
+      }
+      reset();
+    }
+    return true;
+  }
   if (*newest - t > kClockResetUs) {
     ++clock_resets_;
     if (options_.log) {

@@ -153,6 +153,7 @@ std::string invalid_reason(const range_t& m) {
   if (auto r = check_utime(m.utime); !r.empty()) return r;
   if (!finite(m.range)) return "non-finite range";
   if (m.range < 0.0) return "negative range";
+  if (m.range > kMaxRange) return "range above 100 km (impossible)";
   const bool pair = (m.from_robot == 0 && m.to_robot == 1) || (m.from_robot == 1 && m.to_robot == 0);
   if (!pair) return "range not between robots 0 and 1";
   return "";

@@ -21,6 +21,10 @@
 
 namespace obsloc {
 
+// The longest interval advance() predicts through (1 hour, in us): a longer one is a broken
+// clock or a corrupt time, and predicting through it in trial.dt sub-steps would take hours.
+inline constexpr std::int64_t kMaxPredictionIntervalUs = 3'600'000'000;
+
 struct EstimatorRunnerStats {
   long estimates = 0;            // advance() calls (the first one included)
   long prediction_substeps = 0;  // predict() calls

@@ -62,6 +62,9 @@ controller_status_t status_message(std::int64_t utime, const std::string& contro
 formation_reference_t reference_message(std::int64_t utime, const Task& task, double t);
 
 // --- Checking ------------------------------------------------------------------------------
+// A UWB range above this (m) is impossible: invalid_reason() and the CSV reader reject it.
+inline constexpr double kMaxRange = 1e5;
+
 // "" when the message is usable, otherwise why not (non-finite field, negative range, ...).
 // Every message needs utime >= 0.
 std::string invalid_reason(const odometry_t& m);
