@@ -44,11 +44,22 @@ std::string where(const std::string& source, const YAML::Mark& mark) {
   return fmt::format("{}:{}", source, mark.line + 1);
 }
 
+// A node as one short line for messages (a value can be a whole block of garbage).
 std::string scalar_text(const YAML::Node& n) {
-  if (n.IsScalar()) return n.Scalar();
-  YAML::Emitter e;
-  e << YAML::Flow << n;
-  return e.c_str();
+  std::string s;
+  if (n.IsScalar()) {
+    s = n.Scalar();
+  } else {
+    YAML::Node flow = YAML::Clone(n);  // a parsed node keeps its block style otherwise
+    flow.SetStyle(YAML::EmitterStyle::Flow);
+    YAML::Emitter e;
+    e << flow;
+    s = e.c_str();
+  }
+  for (char& c : s)
+    if (c == '\n' || c == '\r' || c == '\t') c = ' ';
+  if (s.size() > 80) s = s.substr(0, 77) + "...";
+  return s;
 }
 
 // Where each key's value came from ("file:line", or "default").
@@ -71,10 +82,20 @@ void check_scalar(const YAML::Node& def, const YAML::Node& user, const std::stri
 // Copies `user` over `merged` (a clone of the default), checking keys, shapes and types.
 void merge(YAML::Node merged, const YAML::Node& user, const std::string& prefix,
            const std::string& source, Locations& locations) {
+  std::map<std::string, std::string> seen;  // key -> where, to refuse a key given twice
   for (const auto& kv : user) {
-    const std::string key = kv.first.as<std::string>();
+    if (!kv.first.IsScalar()) {
+      throw ConfigError(fmt::format("{}: a key must be a name, got {}",
+                                    where(source, kv.first.Mark()), scalar_text(kv.first)));
+    }
+    const std::string key = kv.first.Scalar();
     const std::string path = prefix.empty() ? key : prefix + "." + key;
     const std::string loc = where(source, kv.first.Mark());
+    if (const auto it = seen.find(key); it != seen.end()) {
+      throw ConfigError(fmt::format("{}: key '{}' is given twice (first at {})", loc, path,
+                                    it->second));
+    }
+    seen[key] = loc;
     const YAML::Node& lookup = merged;  // const access: never inserts a key
     YAML::Node def = lookup[key];
     if (!merged.IsMap() || !def.IsDefined() || def.IsNull()) {
@@ -151,11 +172,13 @@ class Reader {
   Eigen::Vector2d vec2(const std::string& path, double lo, double hi) const {
     return vec<2>(path, lo, hi);
   }
+  YAML::Node value(const std::string& path) const { return node(path); }
   [[noreturn]] void fail(const std::string& path, const YAML::Node& n,
                          const std::string& problem) const {
     auto it = locations_.find(path);
     const std::string loc = it != locations_.end() ? it->second : "default config";
-    throw ConfigError(fmt::format("{}: key '{}': value {} {}", loc, path, scalar_text(n), problem));
+    const std::string value = n.IsScalar() ? "'" + scalar_text(n) + "'" : scalar_text(n);
+    throw ConfigError(fmt::format("{}: key '{}': value {} {}", loc, path, value, problem));
   }
 
  private:
@@ -165,8 +188,11 @@ class Reader {
     Eigen::Matrix<double, D, 1> out;
     for (int i = 0; i < D; ++i) {
       const double v = n[i].as<double>();
-      if (!std::isfinite(v) || v < lo || v > hi) {
-        fail(path, n, fmt::format("has an entry outside [{}, {}] or not finite", lo, hi));
+      if (!std::isfinite(v)) {
+        fail(path, n, fmt::format("has entry [{}] = '{}', not a finite number", i, n[i].Scalar()));
+      }
+      if (v < lo || v > hi) {
+        fail(path, n, fmt::format("has entry [{}] = '{}', outside [{}, {}]", i, n[i].Scalar(), lo, hi));
       }
       out[i] = v;
     }
@@ -192,8 +218,8 @@ Config read_config(const Reader& r) {
   c.trial.dt = r.positive("trial.dt", 1.0);
   c.trial.duration = r.positive("trial.duration", 1e6);
   if (c.trial.duration < c.trial.dt) {
-    throw ConfigError(fmt::format("key 'trial.duration': {} s is shorter than one step ({} s)",
-                                  c.trial.duration, c.trial.dt));
+    r.fail("trial.duration", r.value("trial.duration"),
+           fmt::format("is shorter than one step (trial.dt = {} s)", c.trial.dt));
   }
 
   c.sim.dt = c.trial.dt;
