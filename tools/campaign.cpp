@@ -72,9 +72,14 @@ int run_campaign(const CampaignOptions& o) {
   spec.force = o.force;
   const auto parts = split(o.shard, '/');
   try {
-    if (parts.size() != 2) throw std::invalid_argument("");
-    spec.shard_index = std::stoi(parts[0]);
-    spec.shard_count = std::stoi(parts[1]);
+    if (parts.size() != 2 || o.shard.find('/') != o.shard.rfind('/')) {
+      throw std::invalid_argument("");
+    }
+    std::size_t used = 0;
+    spec.shard_index = std::stoi(parts[0], &used);
+    if (used != parts[0].size()) throw std::invalid_argument("");  // "1x/2"
+    spec.shard_count = std::stoi(parts[1], &used);
+    if (used != parts[1].size()) throw std::invalid_argument("");
   } catch (const std::exception&) {
     std::cerr << fmt::format("obsloc: --shard '{}': expected K/N, e.g. 2/4\n", o.shard);
     return 2;

@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "campaign.hpp"
+#include "cli_checks.hpp"
 #include "live_commands.hpp"
 #include "obsloc/config.hpp"
 #include "obsloc/trial.hpp"
@@ -61,6 +62,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   sim->add_option("--seed", spec.seed, "trial seed")->capture_default_str();
   sim->add_option("--duration", sim_duration, "trial length, s (overrides trial.duration)")
+      ->check(obsloc::tools::Finite)
       ->check(CLI::PositiveNumber);
   sim->add_option("--config", sim_config, "YAML file overriding any subset of the default")
       ->check(CLI::ExistingFile);
@@ -69,7 +71,8 @@ int main(int argc, char** argv) {
   sim->add_option("--log", spec.log_path, "write the LCM event log here");
   sim->add_option("--lcm", spec.lcm_url, "also publish live on this LCM URL (udpm://...?ttl=0)");
   sim->add_option("--relative-yaw", spec.relative_yaw,
-                  "paper example: yaw_i = 0 and yaw_j = this (rad)");
+                  "paper example: yaw_i = 0 and yaw_j = this (rad)")
+      ->check(obsloc::tools::Finite);
   sim->add_flag("--json", sim_json, "print one JSON object of the trial's results");
 
   obsloc::tools::CampaignOptions campaign_opts;
@@ -83,7 +86,8 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // CLI11 prints the problem; every usage error exits 2 (as config errors), --help 0.
+    return app.exit(e) == 0 ? 0 : 2;
   }
 
   try {
