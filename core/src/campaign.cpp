@@ -3,8 +3,11 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -36,14 +39,26 @@ fs::path log_path(const fs::path& dir, const std::string& ctrl, int k) {
   return dir / "logs" / ctrl / (trial_name(k) + ".lcmlog");
 }
 
-// Writes a file under a temporary name and renames it into place.
+// Writes a file under a temporary name and renames it into place. On failure (a full disk:
+// ENOSPC) the temporary file is removed and the error names it with the system's reason.
 void write_atomically(const fs::path& path, const std::string& text) {
   const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) throw std::runtime_error(fmt::format("{}: write failed (disk full?)", tmp.string()));
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (f == nullptr) {
+    throw std::runtime_error(
+        fmt::format("{}: cannot open for writing: {}", tmp.string(), std::strerror(errno)));
+  }
+  const bool written = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  int err = errno;
+  const bool flushed = written && std::fflush(f) == 0;
+  if (written && !flushed) err = errno;
+  const bool closed = std::fclose(f) == 0;
+  if (written && flushed && !closed) err = errno;
+  if (!written || !flushed || !closed) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw std::runtime_error(
+        fmt::format("{}: write failed: {}", tmp.string(), std::strerror(err)));
   }
   fs::rename(tmp, path);
 }

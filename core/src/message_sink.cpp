@@ -1,7 +1,9 @@
 // Writing LCM event logs and publishing on a live bus.
 #include "obsloc/message_sink.hpp"
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -35,7 +37,7 @@ void MessageSink::write(const std::string& channel, std::int64_t utime,
     event.datalen = static_cast<std::int32_t>(data.size());
     event.data = const_cast<std::uint8_t*>(data.data());
     if (log_->writeEvent(&event) != 0) {
-      throw std::runtime_error(fmt::format("{}: writing the log failed (disk full?)", log_path_));
+      fail("writing the log failed");
     }
   }
   if (lcm_) lcm_->publish(channel, data.data(), static_cast<unsigned int>(data.size()));
@@ -43,13 +45,21 @@ void MessageSink::write(const std::string& channel, std::int64_t utime,
 
 void MessageSink::finish() {
   if (!log_) return;
-  if (std::fflush(log_->getFilePtr()) != 0) {
-    throw std::runtime_error(fmt::format("{}: flushing the log failed (disk full?)", log_path_));
-  }
+  if (std::fflush(log_->getFilePtr()) != 0) fail("flushing the log failed");
   log_.reset();
   if (std::rename((log_path_ + ".part").c_str(), log_path_.c_str()) != 0) {
-    throw std::runtime_error(fmt::format("{}: cannot move the finished log into place", log_path_));
+    throw std::runtime_error(fmt::format("{}: cannot move the finished log into place: {}",
+                                         log_path_, std::strerror(errno)));
   }
+}
+
+void MessageSink::fail(const std::string& what) {
+  // errno is the failed write's (ENOSPC on a full disk). The half-written .part is removed:
+  // it would only take space, and a rerun writes the trial again.
+  const int err = errno;
+  log_.reset();
+  std::remove((log_path_ + ".part").c_str());
+  throw std::runtime_error(fmt::format("{}.part: {}: {}", log_path_, what, std::strerror(err)));
 }
 
 }  // namespace obsloc

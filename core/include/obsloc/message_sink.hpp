@@ -37,6 +37,7 @@ class MessageSink {
 
  private:
   void write(const std::string& channel, std::int64_t utime, const std::vector<std::uint8_t>& data);
+  [[noreturn]] void fail(const std::string& what);  // removes the .part, throws with strerror
   std::string log_path_;
   std::unique_ptr<lcm::LogFile> log_;
   std::unique_ptr<lcm::LCM> lcm_;
