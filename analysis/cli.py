@@ -95,9 +95,17 @@ def _plot(args) -> int:
     print(f"{PROG}: {n_fig} figures, report.md and report.json in {res.out_dir}")
     chk = res.report.get("check", {})
     if chk.get("ok") is False:
+        first = (chk.get("mismatches") or chk.get("aggregate_mismatches") or [{}])[0]
+        where = first.get("trial") or first.get("controller")
+        show = lambda v: "empty or nan" if v is None else v  # noqa: E731 - nan is null in JSON
+        example = (f"; the first: {where} {first.get('key')}: recomputed {show(first.get('ours'))}, "
+                   f"{chk.get('against')} {show(first.get('reference'))}" if first else "")
         _say(f"warning: recomputed metrics differ from {chk.get('against')}: "
              f"{len(chk.get('mismatches', []))} values, "
-             f"{len(chk.get('aggregate_mismatches', []))} aggregates (see report.md)")
+             f"{len(chk.get('aggregate_mismatches', []))} aggregates{example} (see report.md)")
+    if chk.get("missing_logs"):
+        _say(f"warning: {len(chk['missing_logs'])} trial(s) of {chk.get('against')} have no "
+             f"readable log: {', '.join(chk['missing_logs'])}")
     if ds.unreadable:
         _say(f"error: {len(ds.unreadable)} unreadable log(s) skipped: "
              + "; ".join(ds.unreadable))

@@ -15,7 +15,9 @@ from __future__ import annotations
 import csv
 import importlib
 import json
+import mmap
 import os
+import struct
 import sys
 import warnings
 from collections import Counter
@@ -69,6 +71,96 @@ def types():
                 f"{path}: generated LCM Python types not found ({e}); build the project "
                 "or set OBSLOC_LCMTYPES_PYTHON") from e
     return _TYPES
+
+
+# ---------------------------------------------------------------------------------------
+# The event-log format, read here rather than with lcm.EventLog: LCM's reader skips a bad
+# sync word silently, stops at an impossible length without saying where, and trusts the
+# claimed data length (a header claiming 2 GB crashes the interpreter). This one checks
+# every header against the file, reports each damaged stretch and resumes at the next
+# plausible event (the same rules as the C++ reader, core/src/event_log.cpp).
+
+_HEADER = struct.Struct(">4sqqii")  # sync, event number, timestamp, channel len, data len
+MAX_CHANNEL = 1000
+
+
+@dataclass
+class Event:
+    index: int        # 1-based among the whole events read
+    offset: int       # byte offset of the sync word
+    eventnum: int
+    timestamp: int
+    channel: str
+    data: bytes
+
+
+@dataclass
+class Damage:
+    offset: int         # first byte not part of a whole event
+    events_before: int  # whole events read before it
+    skipped: int        # bytes skipped
+    at_end: bool        # nothing readable after it: the log is truncated there
+    what: str
+
+
+def _check_header(buf, pos: int):
+    """(problem or "", cut): why the event header at pos is unusable; cut: the file ends
+    inside the event."""
+    left = len(buf) - pos
+    if left < _HEADER.size:
+        head = bytes(buf[pos:pos + 4])
+        cut = LCM_SYNC.startswith(head)
+        return (f"event header cut off ({left} of {_HEADER.size} bytes)" if cut
+                else "bad sync word"), cut
+    sync, _, _, chlen, datalen = _HEADER.unpack_from(buf, pos)
+    if sync != LCM_SYNC:
+        return f"bad sync word 0x{sync.hex()}", False
+    if chlen <= 0 or chlen >= MAX_CHANNEL:
+        return f"impossible channel-name length {chlen}", False
+    if datalen < 0:
+        return f"impossible data length {datalen}", False
+    need = _HEADER.size + chlen + datalen
+    if need > left:
+        return f"event claims {need} bytes ({datalen} of data), the file has {left} from there", True
+    ch = buf[pos + _HEADER.size:pos + _HEADER.size + chlen]
+    if not (ch.isascii() and ch.decode("ascii").isprintable()):
+        return "channel name is not printable text", False
+    return "", False
+
+
+def read_events(path: Path, damage: List[Damage]):
+    """Yields the whole events of an LCM event log; damaged stretches are skipped to the
+    next plausible event header and appended to ``damage``."""
+    with open(path, "rb") as f:
+        size = os.fstat(f.fileno()).st_size
+        if size == 0:
+            return
+        with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as buf:
+            pos, n = 0, 0
+            while pos < size:
+                why, cut = _check_header(buf, pos)
+                if why:
+                    good = -1
+                    cand = buf.find(LCM_SYNC, pos + 1)
+                    while cand >= 0:
+                        if not _check_header(buf, cand)[0]:
+                            good = cand
+                            break
+                        cand = buf.find(LCM_SYNC, cand + 1)
+                    at_end = good < 0
+                    if at_end and cut:
+                        why = "the last event is cut off: " + why
+                    damage.append(Damage(pos, n, (size if at_end else good) - pos, at_end, why))
+                    if at_end:
+                        return
+                    pos = good
+                _, eventnum, timestamp, chlen, datalen = _HEADER.unpack_from(buf, pos)
+                start = pos + _HEADER.size
+                channel = bytes(buf[start:start + chlen]).decode("ascii")
+                data = bytes(buf[start + chlen:start + chlen + datalen])
+                n += 1
+                yield Event(n, pos, eventnum, timestamp, channel, data)
+                pos = start + chlen + datalen
 
 
 # ---------------------------------------------------------------------------------------
@@ -158,7 +250,8 @@ class Series:
 class TrialLog:
     path: Path
     n_events: int = 0
-    truncated: bool = False
+    truncated: bool = False                        # cut, or with a corrupt stretch skipped
+    damage: List["Damage"] = field(default_factory=list)
     counts: Counter = field(default_factory=Counter)
     series: Dict[str, Series] = field(default_factory=dict)
     meta: Optional[Dict[str, Any]] = None          # TRIAL_META fields
@@ -222,8 +315,6 @@ def _config_from_yaml(text: str, path: Path) -> Dict[str, Any]:
 
 def read_log(path, decode: Sequence[str] = DEFAULT_DECODE) -> TrialLog:
     """Reads one LCM event log. Raises LogError if nothing can be read from it."""
-    import lcm  # the lcm wheel's module
-
     path = Path(path)
     if not path.exists():
         raise LogError(f"{path}: no such file")
@@ -241,22 +332,17 @@ def read_log(path, decode: Sequence[str] = DEFAULT_DECODE) -> TrialLog:
         raise LogError(f"{path}: not an LCM event log (no LCM sync word at the start)")
     t = types()
     decoders = {ch: getattr(t, CHANNELS[ch][0]) for ch in decode if ch in CHANNELS}
-    try:
-        log = lcm.EventLog(str(path), "r")
-    except Exception as e:  # noqa: BLE001 - lcm raises assorted errors
-        raise LogError(f"{path}: cannot open as an LCM event log ({e})") from e
 
     out = TrialLog(path=path)
     rows: Dict[str, list] = {ch: [] for ch in decoders}
     bad: Counter = Counter()
-    end = 0
+    first_bad: Dict[str, Event] = {}
+    damage: List[Damage] = []
     last_eventnum = None
     missing_events = 0
-    read_error = None
     try:
-        for ev in log:
+        for ev in read_events(path, damage):
             out.n_events += 1
-            end = log.tell()
             if last_eventnum is not None and ev.eventnum > last_eventnum + 1:
                 missing_events += ev.eventnum - last_eventnum - 1
             last_eventnum = ev.eventnum
@@ -267,6 +353,7 @@ def read_log(path, decode: Sequence[str] = DEFAULT_DECODE) -> TrialLog:
                     m = t.trial_meta_t.decode(ev.data)
                 except Exception:  # noqa: BLE001
                     bad[ch] += 1
+                    first_bad.setdefault(ch, ev)
                     continue
                 if out.meta is None:
                     out.meta = dict(utime=m.utime, controller=m.controller, seed=m.seed,
@@ -280,34 +367,41 @@ def read_log(path, decode: Sequence[str] = DEFAULT_DECODE) -> TrialLog:
                 m = dec.decode(ev.data)
             except Exception:  # noqa: BLE001 - wrong fingerprint, short buffer
                 bad[ch] += 1
+                first_bad.setdefault(ch, ev)
                 continue
             rows[ch].append(CHANNELS[ch][2](m))
             if ch == "CONTROLLER_STATUS":
                 out.terminations[m.termination] += 1
                 if out.controller == "unknown" and m.controller:
                     out.controller = m.controller
-    except Exception as e:  # noqa: BLE001 - a partial event may raise
-        read_error = e
-    finally:
-        log.close()
+    except OSError as e:
+        raise LogError(f"{path}: cannot read ({e.strerror})") from e
 
     if out.n_events == 0:
-        raise LogError(f"{path}: no complete LCM event in {size} bytes "
+        what = f" ({damage[0].what})" if damage else ""
+        raise LogError(f"{path}: no complete LCM event in {size} bytes{what} "
                        "(truncated or not an LCM event log)")
-    if read_error is not None or end < size:
+    out.damage = damage
+    for d in damage:
         out.truncated = True
-        why = f" ({read_error})" if read_error is not None else ""
-        warnings.warn(LogTruncatedWarning(
-            f"{path}: truncated log, read {out.n_events} events up to byte {end} of {size}"
-            f"{why}; the rest is ignored"))
-    if missing_events:
+        if d.at_end:
+            warnings.warn(LogTruncatedWarning(
+                f"{path}: truncated log, read {out.n_events} events up to byte {d.offset} of "
+                f"{size} ({d.what}); the rest is ignored"))
+        else:
+            warnings.warn(LogTruncatedWarning(
+                f"{path}: corrupt stretch at byte {d.offset}, after {d.events_before} events "
+                f"({d.what}): skipped {d.skipped} bytes to the next event"))
+    if missing_events and not damage:
         out.truncated = True
         warnings.warn(LogTruncatedWarning(
             f"{path}: {missing_events} events missing (gaps in the event numbers: a corrupt "
             "stretch was skipped)"))
     for ch, n in bad.items():
+        e = first_bad[ch]
         warnings.warn(LogContentWarning(
-            f"{path}: {n} {ch} message(s) could not be decoded (type mismatch?) and were skipped"))
+            f"{path}: {n} {ch} message(s) could not be decoded (type mismatch?) and were skipped "
+            f"(the first: event {e.index} at byte {e.offset})"))
 
     for ch, rs in rows.items():
         cols = CHANNELS[ch][1]
@@ -375,8 +469,27 @@ def _read_json(path: Path) -> Optional[Dict[str, Any]]:
 
 
 def read_summary_csv(path: Path) -> List[Dict[str, str]]:
+    """summary.csv rows as dicts of cells. A row with fewer or more cells than the header (a
+    truncated file, a damaged line) is left out with a LogContentWarning naming the line;
+    a cell that is not a number where numbers are expected is kept (the check then reports
+    it as a mismatch)."""
+    rows: List[Dict[str, str]] = []
     with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+        reader = csv.reader(f)
+        header = next(reader, None)
+        if not header:
+            warnings.warn(LogContentWarning(f"{path}: empty file (no header); ignored"))
+            return rows
+        for cells in reader:
+            if not cells:
+                continue
+            if len(cells) != len(header):
+                warnings.warn(LogContentWarning(
+                    f"{path}:{reader.line_num}: {len(cells)} cells, the header has "
+                    f"{len(header)} (truncated or damaged line); row ignored"))
+                continue
+            rows.append(dict(zip(header, cells)))
+    return rows
 
 
 def _trial_index(p: Path) -> int:
