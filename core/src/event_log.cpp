@@ -5,6 +5,12 @@
 // channel name and the data.
 #include "obsloc/event_log.hpp"
 
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
@@ -38,38 +44,46 @@ std::string EventLogDamage::describe(const std::string& path) const {
 }
 
 EventLogReader::EventLogReader(const std::string& path) : path_(path) {
-  fp_ = std::fopen(path.c_str(), "rb");
-  if (fp_ == nullptr) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
     throw std::runtime_error(fmt::format("{}: cannot open ({})", path, std::strerror(errno)));
   }
-  if (fseeko(fp_, 0, SEEK_END) != 0 || (size_ = ftello(fp_)) < 0) {
-    const int err = errno;
-    std::fclose(fp_);
-    throw std::runtime_error(fmt::format("{}: cannot read ({})", path, std::strerror(err)));
+  struct stat st {};
+  const bool stat_ok = ::fstat(fd, &st) == 0;
+  if (!stat_ok || !S_ISREG(st.st_mode)) {
+    const std::string why = stat_ok ? "not a regular file" : std::strerror(errno);
+    ::close(fd);
+    throw std::runtime_error(fmt::format("{}: cannot read ({})", path, why));
   }
+  size_ = static_cast<std::int64_t>(st.st_size);
+  if (size_ > 0) {
+    void* p = ::mmap(nullptr, static_cast<std::size_t>(size_), PROT_READ, MAP_PRIVATE, fd, 0);
+    if (p == MAP_FAILED) {
+      const int err = errno;
+      ::close(fd);
+      throw std::runtime_error(fmt::format("{}: cannot read ({})", path, std::strerror(err)));
+    }
+    data_ = static_cast<const unsigned char*>(p);
+  }
+  ::close(fd);  // the mapping stays valid
 }
 
 EventLogReader::~EventLogReader() {
-  if (fp_) std::fclose(fp_);
+  if (data_) ::munmap(const_cast<unsigned char*>(data_), static_cast<std::size_t>(size_));
 }
 
 bool EventLogReader::read_at(std::int64_t pos, void* buf, std::size_t n) {
   if (pos < 0 || pos + static_cast<std::int64_t>(n) > size_) return false;
-  if (fseeko(fp_, pos, SEEK_SET) != 0) return false;
-  return std::fread(buf, 1, n, fp_) == n;
+  if (n > 0) std::memcpy(buf, data_ + pos, n);
+  return true;
 }
 
 std::int64_t EventLogReader::find_sync(std::int64_t from) {
-  if (from >= size_ || fseeko(fp_, from, SEEK_SET) != 0) return -1;
-  std::uint32_t window = 0;
-  std::int64_t pos = from;
-  int c;
-  while ((c = std::getc(fp_)) != EOF) {
-    window = (window << 8) | static_cast<std::uint32_t>(c);
-    ++pos;
-    if (pos - from >= 4 && window == kSync) return pos - 4;
-  }
-  return -1;
+  if (from < 0 || from + 4 > size_) return -1;
+  const unsigned char sync[4] = {0xED, 0xA1, 0xDA, 0x01};
+  const unsigned char* end = data_ + size_;
+  const unsigned char* at = std::search(data_ + from, end, sync, sync + 4);
+  return at == end ? -1 : at - data_;
 }
 
 std::string EventLogReader::check_header(std::int64_t pos, bool* cut) {
@@ -152,8 +166,7 @@ bool EventLogReader::next(EventLogEvent& ev) {
   if (!read_at(pos_ + kHeader, ev.channel.data(), channel_len) ||
       (data_len > 0 && !read_at(pos_ + kHeader + static_cast<std::int64_t>(channel_len),
                                 ev.data.data(), data_len))) {
-    throw std::runtime_error(fmt::format("{}: read error at byte {} ({})", path_, pos_,
-                                         std::strerror(errno)));
+    throw std::runtime_error(fmt::format("{}: read error at byte {}", path_, pos_));
   }
   pos_ += kHeader + static_cast<std::int64_t>(channel_len + data_len);
   ev.index = ++events_;

@@ -7,8 +7,8 @@
 // goes on at the next plausible event header, so that nothing readable is lost.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
-#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -60,7 +60,7 @@ class EventLogReader {
   bool read_at(std::int64_t pos, void* buf, std::size_t n);
   std::int64_t find_sync(std::int64_t from);
   std::string path_;
-  std::FILE* fp_ = nullptr;
+  const unsigned char* data_ = nullptr;  // the file, memory-mapped (read only)
   std::int64_t size_ = 0;
   std::int64_t pos_ = 0;
   long events_ = 0;
