@@ -229,6 +229,8 @@ def test_campaign_with_truncated_summary_nan_cell_and_missing_log(reference, tmp
     text[-1] = text[-1][: len(text[-1]) // 2]
     (d / "summary.csv").write_text("".join(text))
     (d / "logs" / "random" / "trial-001.lcmlog").unlink()
+    cj = (d / "campaign.json").read_text()
+    (d / "campaign.json").write_text(cj[: len(cj) // 2])
 
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
@@ -245,6 +247,7 @@ def test_campaign_with_truncated_summary_nan_cell_and_missing_log(reference, tmp
     assert "recomputed metrics differ from summary.csv" in err
     assert "nmpc/1 rmse_last5_x" in err and "summary.csv empty or nan" in err
     assert "have no readable log: random/1" in err
+    assert f"{d / 'campaign.json'}: cannot read" in err
     assert (d / "figures" / "convergence_time.png").is_file()
 
 
