@@ -13,6 +13,7 @@ add_library(obsloc_core STATIC
   src/ekf.cpp
   src/ekf_bank.cpp
   src/estimator_runner.cpp
+  src/faults.cpp
   src/flight_log.cpp
   src/live_nodes.cpp
   src/message_sink.cpp

@@ -20,6 +20,20 @@ sim:
   init_position_half_width: 3.0  # m, initial world x, y of each robot uniform in [-w, w]
   init_yaw_half_width: 3.0       # rad, initial world yaw of each robot uniform in [-w, w]
 
+faults:  # sensor faults the simulator injects (core/include/obsloc/faults.hpp); all off
+  # A lower range rate is sim.range_period_steps (10-50 Hz = 10..2 steps at dt 0.01 s).
+  # Durations and delays must be whole numbers of trial.dt steps.
+  dropout_probability: 0.0       # each range is lost independently with this probability, [0, 1]
+  dropout_burst_rate: 0.0        # 1/s, dropout bursts start at this rate (probability rate*dt a step)
+  dropout_burst_duration: 1.0    # s, every range of a burst is lost
+  nlos_burst_rate: 0.0           # 1/s, non-line-of-sight bursts start at this rate
+  nlos_burst_duration: 1.0       # s, every range of a burst is too long by the burst's bias
+  nlos_bias: [0.3, 2.0]          # m, [min, max]: each burst's bias is drawn uniform in it
+  range_delay: 0.0               # s, ranges reach the estimator this late (fused as current)
+  odometry_delay: 0.0            # s, velocities reach the estimator this late (fused as current)
+  velocity_bias_i: [0.0, 0.0, 0.0]  # [m/s, m/s, rad/s] added to robot i's measured vx, vy, r
+  velocity_bias_j: [0.0, 0.0, 0.0]  # the same for robot j
+
 ekf:
   initial_state: [0.0, 0.0, 0.0]  # [x, y, psi]: the paper starts from zero
   P0_diag: [10.0, 10.0, 0.1]      # variances

@@ -1,6 +1,7 @@
 // Loading, merging and validating configuration files with yaml-cpp.
 #include "obsloc/config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -187,6 +188,39 @@ class Reader {
   const Locations& locations_;
 };
 
+// A duration in seconds that must be a whole number of steps of dt; returns the steps.
+int whole_steps(const Reader& r, const std::string& path, double dt, double max_s) {
+  const double seconds = r.number(path, 0.0, max_s);
+  const double steps = seconds / dt;
+  const double rounded = std::round(steps);
+  if (std::abs(steps - rounded) > 1e-6 * std::max(1.0, rounded)) {
+    r.fail(path, YAML::Node(seconds), fmt::format("s is not a whole number of steps of {} s", dt));
+  }
+  return static_cast<int>(rounded);
+}
+
+void read_faults(const Reader& r, double dt, FaultParams& f) {
+  const double max_rate = 1.0 / dt;  // a start probability of at most 1 a step
+  f.dropout_probability = r.number("faults.dropout_probability", 0.0, 1.0);
+  f.dropout_burst_start_probability = r.number("faults.dropout_burst_rate", 0.0, max_rate) * dt;
+  f.dropout_burst_steps = whole_steps(r, "faults.dropout_burst_duration", dt, 1e4);
+  f.nlos_burst_start_probability = r.number("faults.nlos_burst_rate", 0.0, max_rate) * dt;
+  f.nlos_burst_steps = whole_steps(r, "faults.nlos_burst_duration", dt, 1e4);
+  const Eigen::Vector2d bias = r.vec2("faults.nlos_bias", 0.0, 100.0);
+  if (!(bias[0] <= bias[1])) {
+    YAML::Node shown;
+    shown.push_back(bias[0]);
+    shown.push_back(bias[1]);
+    r.fail("faults.nlos_bias", shown, "must be ordered [min, max]");
+  }
+  f.nlos_bias_min = bias[0];
+  f.nlos_bias_max = bias[1];
+  f.range_delay_steps = whole_steps(r, "faults.range_delay", dt, 100.0);
+  f.odometry_delay_steps = whole_steps(r, "faults.odometry_delay", dt, 100.0);
+  f.velocity_bias_i = r.vec3("faults.velocity_bias_i", -10.0, 10.0);
+  f.velocity_bias_j = r.vec3("faults.velocity_bias_j", -10.0, 10.0);
+}
+
 Config read_config(const Reader& r) {
   Config c;
   c.trial.dt = r.positive("trial.dt", 1.0);
@@ -205,6 +239,8 @@ Config read_config(const Reader& r) {
   c.sim.height_j = r.number("sim.height_j", -1e3, 1e3);
   c.sim.init_position_half_width = r.number("sim.init_position_half_width", 0.0, 1e3);
   c.sim.init_yaw_half_width = r.number("sim.init_yaw_half_width", 0.0, 100.0);
+
+  read_faults(r, c.trial.dt, c.sim.faults);
 
   c.ekf.initial_state = r.vec3("ekf.initial_state", -1e3, 1e3);
   c.ekf.P0_diag = r.vec3("ekf.P0_diag", 0.0, 1e6);

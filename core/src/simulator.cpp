@@ -1,4 +1,4 @@
-// World-frame integration of both robots and measurement noise.
+// World-frame integration of both robots, measurement noise, then the injected faults.
 #include "obsloc/simulator.hpp"
 
 #include <algorithm>
@@ -30,7 +30,9 @@ void fly(Pose& pose, double vx, double vy, double r, double dt) {
 }  // namespace
 
 Simulator::Simulator(const SimParams& params, std::uint64_t trial_seed)
-    : params_(params), noise_(make_rng(trial_seed, RngStream::kSensorNoise)) {
+    : params_(params),
+      noise_(make_rng(trial_seed, RngStream::kSensorNoise)),
+      faults_(params.faults, trial_seed) {
   Rng truth = make_rng(trial_seed, RngStream::kInitialTruth);
   pose_i_ = draw_pose(truth, params, params.height_i);
   pose_j_ = draw_pose(truth, params, params.height_j);
@@ -41,7 +43,8 @@ Simulator::Simulator(const SimParams& params, const Pose& pose_i, const Pose& po
     : params_(params),
       pose_i_(pose_i),
       pose_j_(pose_j),
-      noise_(make_rng(trial_seed, RngStream::kSensorNoise)) {}
+      noise_(make_rng(trial_seed, RngStream::kSensorNoise)),
+      faults_(params.faults, trial_seed) {}
 
 Measurements Simulator::step(const Input& u) {
   fly(pose_i_, u[kVix], u[kViy], u[kRi], params_.dt);
@@ -61,7 +64,7 @@ Measurements Simulator::step(const Input& u) {
   m.height_j = pose_j_.height;
   m.has_range = (step_ % params_.range_period_steps) == 0;
   if (m.has_range) m.range = std::max(0.0, true_distance() + range_noise);
-  return m;
+  return faults_.apply(m);
 }
 
 State relative_state(const Pose& i, const Pose& j) {

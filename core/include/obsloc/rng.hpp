@@ -27,8 +27,14 @@ class Rng {
 };
 
 // Named streams of one trial seed, so that controllers draw from their own stream and the
-// truth and the noise stay the same whichever controller flies (paired trials).
-enum class RngStream : std::uint64_t { kInitialTruth = 1, kSensorNoise = 2, kController = 3 };
+// truth and the noise stay the same whichever controller flies (paired trials). Injected
+// sensor faults (faults.hpp) draw from their own stream, so turning one on changes nothing else.
+enum class RngStream : std::uint64_t {
+  kInitialTruth = 1,
+  kSensorNoise = 2,
+  kController = 3,
+  kFaults = 4,
+};
 
 inline Rng make_rng(std::uint64_t trial_seed, RngStream stream) {
   return Rng(mix_seed(trial_seed, static_cast<std::uint64_t>(stream)));

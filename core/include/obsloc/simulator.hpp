@@ -4,6 +4,8 @@
 
 #include <cstdint>
 
+#include "obsloc/faults.hpp"
+#include "obsloc/measurements.hpp"
 #include "obsloc/rng.hpp"
 #include "obsloc/types.hpp"
 
@@ -27,15 +29,7 @@ struct SimParams {
   double height_j = 1.0;             // m
   double init_position_half_width = 3.0;  // m: initial world x, y uniform in [-w, w]
   double init_yaw_half_width = 3.0;       // rad: initial yaws uniform in [-w, w]
-};
-
-// What the robots measure over one step.
-struct Measurements {
-  Input velocities;          // measured u = [vix, viy, ri, vjx, vjy, rj] (noisy)
-  double height_i = 0.0;     // m
-  double height_j = 0.0;     // m
-  bool has_range = false;
-  double range = 0.0;        // m (noisy)
+  FaultParams faults;                     // sensor faults (all off by default)
 };
 
 class Simulator {
@@ -47,7 +41,8 @@ class Simulator {
             std::uint64_t trial_seed);
 
   // Flies both robots for one step at the commanded velocities; returns the measurements
-  // taken over that step (velocities) and at its end (range, heights).
+  // taken over that step (velocities) and at its end (range, heights), as the estimator
+  // receives them: after the configured faults (dropped, biased, delayed; faults.hpp).
   Measurements step(const Input& command);
 
   State relative_truth() const;  // [x_ij, y_ij, psi_ij wrapped]
@@ -57,11 +52,13 @@ class Simulator {
   std::int64_t step_index() const { return step_; }
   double time() const { return static_cast<double>(step_) * params_.dt; }
   const SimParams& params() const { return params_; }
+  const FaultInjector& faults() const { return faults_; }
 
  private:
   SimParams params_;
   Pose pose_i_, pose_j_;
   Rng noise_;
+  FaultInjector faults_;
   std::int64_t step_ = 0;
 };
 
