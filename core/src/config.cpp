@@ -194,7 +194,7 @@ int whole_steps(const Reader& r, const std::string& path, double dt, double max_
   const double steps = seconds / dt;
   const double rounded = std::round(steps);
   if (std::abs(steps - rounded) > 1e-6 * std::max(1.0, rounded)) {
-    r.fail(path, YAML::Node(seconds), fmt::format("s is not a whole number of steps of {} s", dt));
+    r.fail(path, YAML::Node(fmt::format("{}", seconds)), fmt::format("s is not a whole number of steps of {} s", dt));
   }
   return static_cast<int>(rounded);
 }
@@ -209,8 +209,8 @@ void read_faults(const Reader& r, double dt, FaultParams& f) {
   const Eigen::Vector2d bias = r.vec2("faults.nlos_bias", 0.0, 100.0);
   if (!(bias[0] <= bias[1])) {
     YAML::Node shown;
-    shown.push_back(bias[0]);
-    shown.push_back(bias[1]);
+    shown.push_back(fmt::format("{}", bias[0]));
+    shown.push_back(fmt::format("{}", bias[1]));
     r.fail("faults.nlos_bias", shown, "must be ordered [min, max]");
   }
   f.nlos_bias_min = bias[0];

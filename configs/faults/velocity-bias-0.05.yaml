@@ -1,0 +1,5 @@
+# Constant odometry biases: 0.05 m/s per axis (opposite on the two robots) and
+# 0.005 rad/s on robot j's yaw rate.
+faults:
+  velocity_bias_i: [0.05, -0.05, 0.0]
+  velocity_bias_j: [-0.05, 0.05, 0.005]
