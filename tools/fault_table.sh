@@ -58,14 +58,16 @@ def row(dir_name, controller, results):
     # of the error norm, sqrt(RMSE_x^2 + RMSE_y^2).
     pos = math.sqrt(sum(r["rmse_last5"]["x"] ** 2 + r["rmse_last5"]["y"] ** 2 for r in results) / n)
     yaw = math.sqrt(sum(r["rmse_last5"]["psi"] ** 2 for r in results) / n)
+    per_trial = sorted(math.hypot(r["rmse_last5"]["x"], r["rmse_last5"]["y"]) for r in results)
+    median = (per_trial[(n - 1) // 2] + per_trial[n // 2]) / 2
     t = f"{sum(slowest) / len(slowest):.2f} / {max(slowest):.1f}" if slowest else "-"
-    return f"{len(conv)}/{n} | {t} | {pos:.3f} | {yaw:.3f}"
+    return f"{len(conv)}/{n} | {t} | {pos:.3f} ({median:.3f}) | {yaw:.3f}"
 
 FAULTS = [("dropout", "range dropouts"), ("nlos", "NLOS bursts"), ("rate", "range rate"),
           ("range-delay", "range delay"), ("odometry-delay", "odometry delay"),
           ("velocity-bias", "velocity bias")]
 
-print("| fault | strength (config) | controller | converged (all axes) | slowest-axis t_conv mean / max (s) | position RMSE last 5 s (m) | yaw RMSE last 5 s (rad) |")
+print("| fault | strength (config) | controller | converged (all axes) | slowest-axis t_conv mean / max (s) | position RMSE last 5 s, pooled (median trial) (m) | yaw RMSE last 5 s (rad) |")
 print("|---|---|---|---|---|---|---|")
 for d in sys.argv[1:]:
     name = os.path.basename(d.rstrip("/"))
