@@ -25,7 +25,13 @@ using namespace std::chrono_literals;
 class Recorder {
  public:
   Recorder(lcm::LCM& lcm, const std::vector<std::string>& channels) {
-    for (const auto& c : channels) lcm.subscribe(c, &Recorder::on, this)->setQueueCapacity(100000);
+    // The plain-function API, like the nodes (core/src/live_nodes.cpp, subscribe_raw: GCC's
+    // -fsanitize=vptr mis-instruments LCM's pointer-to-member handler calls).
+    const auto on = [](const lcm::ReceiveBuffer* rbuf, const std::string& channel, Recorder* self) {
+      self->on(rbuf, channel);
+    };
+    for (const auto& c : channels)
+      lcm.subscribeFunction(c, +on, this)->setQueueCapacity(100000);
   }
   template <class Msg>
   std::vector<Msg> get(const std::string& channel) const {

@@ -65,6 +65,24 @@ double seconds_of(std::int64_t utime) { return static_cast<double>(utime) / 1e6;
 // handler is busy; a node that stalls briefly (an NMPC solve at --speed 10) must not lose them.
 constexpr int kQueueCapacity = 10000;
 
+template <auto Handler, class Node>
+void dispatch(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Node* node) {
+  (node->*Handler)(rbuf, channel);
+}
+
+// Subscribes node->*Handler (raw bytes: the node decodes and counts malformed messages itself).
+// Through LCM's plain-function API on purpose: LCM's member-function overload calls the handler
+// through a run-time pointer-to-member, and GCC 12's -fsanitize=vptr mis-instruments that call
+// (it checks a register that is only set on the virtual-function branch: a false "member
+// access within null pointer of type LCMMHUntypedSubscription" in the sanitizer build, or a
+// crash). Here the member is a compile-time constant, which GCC calls directly.
+template <auto Handler, class Node>
+lcm::Subscription* subscribe_raw(lcm::LCM& lcm, const char* channel, Node* node) {
+  lcm::Subscription* sub = lcm.subscribeFunction(channel, &dispatch<Handler, Node>, node);
+  sub->setQueueCapacity(kQueueCapacity);
+  return sub;
+}
+
 }  // namespace
 
 // --- Shared ------------------------------------------------------------------------------
@@ -121,8 +139,7 @@ SimNode::SimNode(lcm::LCM& lcm, const LoadedConfig& config, const SimNodeOptions
   }
   if (options.duration) total_steps_ = std::llround(*options.duration / cfg.trial.dt);
   if (!(options.speed > 0.0)) throw std::invalid_argument("sim node: speed must be > 0");
-  subscriptions_.push_back(lcm_.subscribe(channel::kVelocityCommand, &SimNode::on_command, this));
-  subscriptions_.back()->setQueueCapacity(kQueueCapacity);
+  subscriptions_.push_back(subscribe_raw<&SimNode::on_command>(lcm_, channel::kVelocityCommand, this));
 }
 
 // The LCM handle outlives the node: its handlers must not point at a destroyed node.
@@ -230,12 +247,9 @@ EstimatorNode::EstimatorNode(lcm::LCM& lcm, const Config& config,
                              const EstimatorNodeOptions& options)
     : lcm_(lcm), config_(config), options_(options) {
   reset();
-  subscriptions_.push_back(lcm_.subscribe(channel::kOdometryI, &EstimatorNode::on_odometry, this));
-  subscriptions_.back()->setQueueCapacity(kQueueCapacity);
-  subscriptions_.push_back(lcm_.subscribe(channel::kOdometryJ, &EstimatorNode::on_odometry, this));
-  subscriptions_.back()->setQueueCapacity(kQueueCapacity);
-  subscriptions_.push_back(lcm_.subscribe(channel::kRange, &EstimatorNode::on_range, this));
-  subscriptions_.back()->setQueueCapacity(kQueueCapacity);
+  subscriptions_.push_back(subscribe_raw<&EstimatorNode::on_odometry>(lcm_, channel::kOdometryI, this));
+  subscriptions_.push_back(subscribe_raw<&EstimatorNode::on_odometry>(lcm_, channel::kOdometryJ, this));
+  subscriptions_.push_back(subscribe_raw<&EstimatorNode::on_range>(lcm_, channel::kRange, this));
 }
 
 // The LCM handle outlives the node: its handlers must not point at a destroyed node.
@@ -401,13 +415,11 @@ ControllerNode::ControllerNode(lcm::LCM& lcm, const LoadedConfig& config,
       options_(options),
       controller_(make_controller(options.controller, config.config, options.seed)),
       config_task_(config.config.task) {
-  subscriptions_.push_back(lcm_.subscribe(channel::kRelativeEstimate, &ControllerNode::on_estimate, this));
-  subscriptions_.back()->setQueueCapacity(kQueueCapacity);
+  subscriptions_.push_back(subscribe_raw<&ControllerNode::on_estimate>(lcm_, channel::kRelativeEstimate, this));
   // With a task of its own the node publishes FORMATION_REFERENCE itself (and would hear
   // its own messages); without one, an external task layer may send references.
   if (!config_task_.active()) {
-    subscriptions_.push_back(lcm_.subscribe(channel::kFormationReference, &ControllerNode::on_reference, this));
-    subscriptions_.back()->setQueueCapacity(kQueueCapacity);
+    subscriptions_.push_back(subscribe_raw<&ControllerNode::on_reference>(lcm_, channel::kFormationReference, this));
   }
 }
 
