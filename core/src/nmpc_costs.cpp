@@ -137,6 +137,7 @@ bool StageCost::Evaluate(double const* const* p, double* r, double** J) const {
     const int m = part.cost->num_residuals();
     const bool next = part.on == On::kNextState;
     const double* sub_params[2] = {next ? p[2] : p[0], p[1]};
+    // cppcheck-suppress legacyUninitvar ; the rows' addresses are taken, nothing is read
     double* sub_jac[2] = {buffer[0], buffer[1]};
     const int blocks[2] = {next ? 2 : 0, 1};
     const int n_blocks = next ? 1 : 2;

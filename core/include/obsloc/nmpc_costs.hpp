@@ -115,7 +115,7 @@ class SafeDistanceResidual final : public ceres::SizedCostFunction<1, 3> {
 class StageCost final : public ceres::CostFunction {
  public:
   enum class On { kStateInput, kNextState };
-  StageCost(std::unique_ptr<DynamicsResidual> dynamics);
+  explicit StageCost(std::unique_ptr<DynamicsResidual> dynamics);
   void add(std::unique_ptr<ceres::CostFunction> part, On on);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
