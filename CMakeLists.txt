@@ -18,8 +18,19 @@ set(OBSLOC_VENV "${CMAKE_SOURCE_DIR}/.venv" CACHE PATH "Project venv holding the
 add_library(obsloc_warnings INTERFACE)
 target_compile_options(obsloc_warnings INTERFACE -Wall -Wextra -Wpedantic
   $<$<BOOL:${OBSLOC_WERROR}>:-Werror>)
+option(OBSLOC_FUZZ "Build the libFuzzer targets in tests/fuzz (clang; see tools/fuzz.sh)" OFF)
 if(OBSLOC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(OBSLOC_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "OBSLOC_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  # Coverage for libFuzzer everywhere (the fuzz_* executables add -fsanitize=fuzzer, the
+  # driver); ASan + UBSan, every UBSan report fatal so libFuzzer keeps the input.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -1,0 +1,5 @@
+ekf:
+  gating: true
+  gate_chi2: 6.63
+nmpc:
+  observability_over_d3: false

@@ -1,0 +1,84 @@
+# obsloc configuration: the paper's simulation set-up (section 4.1), with the reference
+# code's values where the paper is silent. Any subset can be overridden with --config FILE.
+#
+# Noise convention: every *_std value is a STANDARD DEVIATION. The paper prints
+# Q = diag(0.25, 0.25, 0.01) and R = diag(0.1); the reference code uses these numbers as
+# standard deviations (velocity 0.25 m/s, yaw rate 0.01 rad/s, range 0.1 m) and the EKF
+# uses their squares as variances. P0 entries are VARIANCES, as the paper prints them.
+
+trial:
+  dt: 0.01          # s, simulation, EKF and control step
+  duration: 40.0    # s (4000 steps)
+
+sim:
+  velocity_noise_std: 0.25   # m/s, odometry velocity noise per axis (std)
+  yaw_rate_noise_std: 0.01   # rad/s, odometry yaw-rate noise (std)
+  range_noise_std: 0.1       # m, UWB range noise (std)
+  range_period_steps: 1      # one range every N steps (1 = 100 Hz)
+  height_i: 1.0              # m, robot i's flight height
+  height_j: 1.0              # m, robot j's (equal heights: 2-D ranges, as the references)
+  init_position_half_width: 3.0  # m, initial world x, y of each robot uniform in [-w, w]
+  init_yaw_half_width: 3.0       # rad, initial world yaw of each robot uniform in [-w, w]
+
+ekf:
+  initial_state: [0.0, 0.0, 0.0]  # [x, y, psi]: the paper starts from zero
+  P0_diag: [10.0, 10.0, 0.1]      # variances
+  velocity_std: 0.25   # m/s, Q on each robot's vx, vy (std; Q holds its square)
+  yaw_rate_std: 0.01   # rad/s, Q on each yaw rate (std; the reference EKF used 0.4)
+  range_std: 0.1       # m, R = range_std^2
+  gating: false        # Mahalanobis gate on ranges (off in the paper)
+  gate_chi2: 10.83     # NIS threshold: chi-square(1) at 99.9 %
+
+estimator:
+  kind: bank           # bank: a Gaussian-sum bank of the EKF above, against the mirror
+                       #   ambiguity (obsloc's fix); single: the paper's one EKF from
+                       #   ekf.initial_state with P0
+  bearings: 8          # bank: hypotheses around the first range circle ...
+  yaws: 8              # ... times relative-yaw hypotheses
+  prune_log_ratio: -30.0  # bank: drop hypotheses this far below the best (log likelihood)
+  nis_cap: 9.0         # bank: cap on one range's NIS in the weights (outlier tolerance)
+  merge_distance: 0.3  # bank: merge hypotheses closer than this (m, rad)
+
+random:
+  v_max: 2.0     # m/s, per-axis velocity uniform in [-v_max, v_max]
+  period: 1.0    # s between velocity changes
+
+nmpc:
+  horizon: 50        # N
+  dt: 0.02           # s, delta_t (T_f = 1 s)
+  a_O: 0.021         # eq. 10 amplitude
+  eps_O: 0.001       # eq. 10 regularizer
+  w_O: 1.0           # eq. 10 weight
+  observability_over_d3: false  # J_O on f_O / d^3 (det O of the range d) instead of f_O
+  w_U: 0.0           # eq. 12 input smoothing weight (the paper's runs use none)
+  w_C_follows_trace_P: false   # Remark 3: scale w_C down while tr(P) is large
+  x_lower: [-4.0, -4.0, -15.0]  # 8c: saturation of the initial state
+  x_upper: [4.0, 4.0, 15.0]
+  saturate_above_trace_P: 0.25  # m^2: 8c saturates x0 while tr(P_xy) is above this
+                                #   (0 = always, as printed; see Remark 2)
+  d_safe: 0.1        # m, 8d
+  v_min: -2.0        # m/s, 8e
+  v_max: 2.0
+  p_min: -4.0        # m, 8f
+  p_max: 4.0
+  dynamics_weight: 10000.0   # penalty on the multiple-shooting gaps (8b)
+  d_safe_weight: 1000000.0     # penalty on (d_safe - ||p||)+ (8d)
+  input_bound_weight: 0.0    # 8e: 0 = Ceres bounds alone; > 0 = hinge penalty inside wider bounds
+  input_bound_margin: 0.05   # m/s, how much wider the Ceres bounds are then
+  position_bound_weight: 10000.0  # 8f: > 0 = hinge penalty of this weight; 0 = Ceres bounds
+  max_iterations: 1          # Ceres iterations per control step (1 = real-time iteration)
+  max_solve_ms: 0.0          # wall-time cap per control step; 0 = none. A cap makes results
+                             # depend on the machine's speed (no bit-for-bit reproducibility)
+  initial_trust_region_radius: 10000.0
+
+task:
+  scenario: localize      # localize (J_C = 0, section 4.2) | formation (section 4.3)
+  formation: [1.0, 1.0]   # m, constant reference of the formation scenario
+  w_C: 2.0                # eq. 11 weight in the formation scenario
+  circle_start: 15.0      # s, then the reference is [r cos t, r sin t]
+  circle_radius: 2.0      # m (the reference code used 3)
+
+metrics:
+  position_threshold: 0.5   # m, convergence threshold on |x| and |y| errors
+  yaw_threshold: 0.25       # rad, on the wrapped yaw error
+  last_window: 5.0          # s, post-convergence window

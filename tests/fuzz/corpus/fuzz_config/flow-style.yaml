@@ -1,0 +1,2 @@
+estimator: {kind: single}
+nmpc: {horizon: 25, x_lower: [-5, -5, -10]}

@@ -1,0 +1,3 @@
+trial:
+  duration: 5.0
+  dt: 0.02

@@ -1,0 +1,2 @@
+sim:
+  no_such_key: 1
