@@ -18,7 +18,9 @@ add_custom_command(
                        --python --ppath ${gen}/python
                        --java --jpath ${gen}/java
                        ${OBSLOC_LCM_FILES}
-  DEPENDS ${OBSLOC_LCM_FILES}
+  # A string length <= 0 must not decode (lcm-gen's C++ would read past the buffer).
+  COMMAND ${CMAKE_COMMAND} -DDIR=${gen}/cpp/obsloc -P ${CMAKE_CURRENT_SOURCE_DIR}/patch_cpp_string_decode.cmake
+  DEPENDS ${OBSLOC_LCM_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/patch_cpp_string_decode.cmake
   COMMENT "lcm-gen: obsloc messages (C++, Python, Java)")
 add_custom_target(obsloc_lcmtypes_gen ALL DEPENDS ${cpp_headers} ${py_sources})
 

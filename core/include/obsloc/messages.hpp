@@ -74,8 +74,8 @@ std::string invalid_reason(const ground_truth_t& m);
 // --- Decoding ------------------------------------------------------------------------------
 // Decodes `size` bytes into `out`. False when the bytes are not exactly one message of that
 // type: wrong fingerprint, too short or too long, or a field the lcm-gen decoder rejects or
-// throws on (a string
-// whose length field is 0 or negative makes the generated code throw std::length_error).
+// throws on. (A string length field <= 0 is rejected by the generated code as obsloc builds
+// it: lcmtypes/patch_cpp_string_decode.cmake; unpatched, INT32_MIN read past the buffer.)
 template <class Msg>
 bool decode_message(const void* data, std::size_t size, Msg& out) noexcept {
   if (data == nullptr || size == 0 || size > 0x7fffffff) return false;
