@@ -18,6 +18,8 @@ apt_packages=(
   libglib2.0-0                      # liblcm's runtime dependency
   python3-venv default-jdk-headless # project venv; javac/jar for the lcm-spy types jar
   iproute2 util-linux               # private network namespaces for the LCM UDP tests
+  clang libclang-rt-14-dev          # libFuzzer (clang's -fsanitize=fuzzer runtime): tools/fuzz.sh
+  cppcheck                          # static analysis of core/: tools/cppcheck.sh
 )
 missing=()
 for p in "${apt_packages[@]}"; do
