@@ -72,6 +72,11 @@ void check_scalar(const YAML::Node& def, const YAML::Node& user, const std::stri
 void merge(YAML::Node merged, const YAML::Node& user, const std::string& prefix,
            const std::string& source, Locations& locations) {
   for (const auto& kv : user) {
+    if (!kv.first.IsScalar()) {  // `? [a, b]`, `{[1]: 2}`, `? ` (null): as<std::string> throws
+      const std::string in = prefix.empty() ? "" : " in '" + prefix + "'";
+      throw ConfigError(fmt::format("{}: key {}{} is not a name", where(source, kv.first.Mark()),
+                                    scalar_text(kv.first), in));
+    }
     const std::string key = kv.first.as<std::string>();
     const std::string path = prefix.empty() ? key : prefix + "." + key;
     const std::string loc = where(source, kv.first.Mark());
