@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (clang, ASan + UBSan, build-fuzz/) and runs each from its seed
 # corpus for its share of a time budget.
-#   tools/fuzz.sh [SECONDS_TOTAL]     default 60 s in all, split evenly over the targets
+#   tools/fuzz.sh [SECONDS_TOTAL]     default 60 s in all: half to fuzz_config (yaml-cpp makes it
+#                                     ~100x slower per input than the others), a quarter each
 #   OBSLOC_FUZZ_TARGETS="config ..."  a subset (names without the fuzz_ prefix)
 #   OBSLOC_FUZZ_BUILD_DIR=dir         default build-fuzz
 # The working corpus is a temporary copy (tests/fuzz/corpus/ only grows by deliberate
@@ -16,8 +17,9 @@ cd "$root"
 total="${1:-60}"
 targets=(${OBSLOC_FUZZ_TARGETS:-config flight_csv lcm_decode})
 build_dir="${OBSLOC_FUZZ_BUILD_DIR:-build-fuzz}"
-share=$(( total / ${#targets[@]} ))
-[ "$share" -ge 1 ] || share=1
+weight() { [ "$1" = config ] && echo 2 || echo 1; }
+weights=0
+for t in "${targets[@]}"; do weights=$(( weights + $(weight "$t") )); done
 
 if [ ! -f "$build_dir/CMakeCache.txt" ]; then
   cmake -S . -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
@@ -40,6 +42,8 @@ for t in "${targets[@]}"; do
   dict=()
   [ -f "tests/fuzz/$name.dict" ] && dict+=("-dict=tests/fuzz/$name.dict")
   log="$work/$name.log"
+  share=$(( total * $(weight "$t") / weights ))
+  [ "$share" -ge 1 ] || share=1
   echo "fuzz: $name for ${share} s"
   rc=0
   "$build_dir/bin/$name" -max_total_time="$share" -print_final_stats=1 -timeout=10 \
