@@ -302,23 +302,23 @@ TEST(Faults, DefaultIsOff) {
 
 TEST(Faults, ConfigRejectsBadValuesNamingFileLineKeyAndValue) {
   EXPECT_THAT(error_of("faults:\n  dropout_probability: 1.5\n"),
-              HasSubstr("user.yaml:2: key 'faults.dropout_probability': value 1.5 is outside [0, 1]"));
+              HasSubstr("user.yaml:2: key 'faults.dropout_probability': value '1.5' is outside [0, 1]"));
   EXPECT_THAT(error_of("faults:\n  dropout_probability: -0.1\n"), HasSubstr("outside [0, 1]"));
   EXPECT_THAT(error_of("faults:\n  dropout_probability: often\n"),
               HasSubstr("user.yaml:2: key 'faults.dropout_probability': value 'often' is not a number"));
   EXPECT_THAT(error_of("trial:\n  dt: 0.01\nfaults:\n  range_delay: 0.015\n"),
-              HasSubstr("user.yaml:4: key 'faults.range_delay': value 0.015 s is not a whole number of steps"));
+              HasSubstr("user.yaml:4: key 'faults.range_delay': value '0.015' is not a whole number of steps of 0.01 s"));
   EXPECT_THAT(error_of("faults:\n  odometry_delay: -0.01\n"),
-              HasSubstr("key 'faults.odometry_delay': value -0.01 is outside"));
+              HasSubstr("key 'faults.odometry_delay': value '-0.01' is outside"));
   EXPECT_THAT(error_of("faults:\n  nlos_burst_duration: 0.333\n"),
-              HasSubstr("key 'faults.nlos_burst_duration': value 0.333 s is not a whole number"));
+              HasSubstr("key 'faults.nlos_burst_duration': value '0.333' is not a whole number"));
   EXPECT_THAT(error_of("faults:\n  nlos_bias: [2.0, 0.3]\n"),
               HasSubstr("user.yaml:2: key 'faults.nlos_bias': value [2, 0.3] must be ordered [min, max]"));
   EXPECT_THAT(error_of("faults:\n  nlos_bias: [-0.5, 1.0]\n"), HasSubstr("key 'faults.nlos_bias'"));
   EXPECT_THAT(error_of("faults:\n  nlos_bias: [0.5]\n"), HasSubstr("expected a list of 2 numbers"));
   // A start probability rate * dt above 1 a step.
   EXPECT_THAT(error_of("faults:\n  dropout_burst_rate: 150\n"),
-              HasSubstr("key 'faults.dropout_burst_rate': value 150 is outside [0, 100]"));
+              HasSubstr("key 'faults.dropout_burst_rate': value '150' is outside [0, 100]"));
   EXPECT_THAT(error_of("faults:\n  velocity_bias_j: [0.1, .nan, 0]\n"),
               HasSubstr("key 'faults.velocity_bias_j'"));
   EXPECT_THAT(error_of("faults:\n  delay: 0.1\n"), HasSubstr("unknown key 'faults.delay'"));

@@ -220,7 +220,7 @@ int whole_steps(const Reader& r, const std::string& path, double dt, double max_
   const double steps = seconds / dt;
   const double rounded = std::round(steps);
   if (std::abs(steps - rounded) > 1e-6 * std::max(1.0, rounded)) {
-    r.fail(path, YAML::Node(fmt::format("{}", seconds)), fmt::format("s is not a whole number of steps of {} s", dt));
+    r.fail(path, YAML::Node(fmt::format("{}", seconds)), fmt::format("is not a whole number of steps of {} s", dt));
   }
   return static_cast<int>(rounded);
 }
