@@ -89,7 +89,7 @@ TEST(BadInputConfig, OutOfRangeAndInconsistentValues) {
 
 TEST(BadInputConfig, EmptyGarbageAndNonMappingFiles) {
   std::string garbage = "\x89PNG\r\n\x1a\n";
-  garbage += std::string("\0\0\0\rIHDR\0\0\x01\x00", 14);
+  garbage += std::string("\0\0\0\rIHDR\0\0\x01\x00", 12);  // 12 bytes, NULs included
   std::string utf16 = "\xff\xfe";
   utf16 += std::string("n\0m\0p\0c\0:\0", 10);
   expect_all({

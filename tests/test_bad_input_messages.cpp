@@ -37,12 +37,15 @@ TEST(BadInputMessages, InvalidReasonNamesImpossibleValues) {
 
 class Collect {
  public:
-  explicit Collect(lcm::LCM& lcm) { lcm.subscribe("RELATIVE_ESTIMATE", &Collect::on, this); }
+  // The plain-function API, like the nodes (core/src/live_nodes.cpp, subscribe_raw: GCC's
+  // -fsanitize=vptr mis-instruments LCM's pointer-to-member handler calls).
+  explicit Collect(lcm::LCM& lcm) { lcm.subscribeFunction("RELATIVE_ESTIMATE", &Collect::on, this); }
   std::vector<relative_estimate_t> got;
 
  private:
-  void on(const lcm::ReceiveBuffer*, const std::string&, const relative_estimate_t* m) {
-    got.push_back(*m);
+  static void on(const lcm::ReceiveBuffer*, const std::string&, const relative_estimate_t* m,
+                 Collect* self) {
+    self->got.push_back(*m);
   }
 };
 
