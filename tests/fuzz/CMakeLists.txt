@@ -28,7 +28,7 @@ if(OBSLOC_FUZZ)
   # Only the core sources the targets reach (config, flight log, messages and what they call;
   # a missing one is a link error of the fuzz build): the NMPC, EKF and observability sources
   # are Ceres-heavy and would take most of the fuzz build's time.
-  set(OBSLOC_FUZZ_CORE_SOURCES config flight_log messages simulator rng task)
+  set(OBSLOC_FUZZ_CORE_SOURCES config event_log faults flight_log messages simulator rng task)
   list(TRANSFORM OBSLOC_FUZZ_CORE_SOURCES PREPEND ${CMAKE_SOURCE_DIR}/core/src/)
   list(TRANSFORM OBSLOC_FUZZ_CORE_SOURCES APPEND .cpp)
   add_library(obsloc_fuzz_core STATIC ${OBSLOC_FUZZ_CORE_SOURCES}
