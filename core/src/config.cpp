@@ -59,7 +59,7 @@ std::string scalar_text(const YAML::Node& n) {
   }
   for (char& c : s)
     if (c == '\n' || c == '\r' || c == '\t') c = ' ';
-  if (s.size() > 80) s = s.substr(0, 77) + "...";
+  if (s.size() > 80) s.replace(77, std::string::npos, "...");
   return s;
 }
 
@@ -178,8 +178,8 @@ class Reader {
                          const std::string& problem) const {
     auto it = locations_.find(path);
     const std::string loc = it != locations_.end() ? it->second : "default config";
-    const std::string value = n.IsScalar() ? "'" + scalar_text(n) + "'" : scalar_text(n);
-    throw ConfigError(fmt::format("{}: key '{}': value {} {}", loc, path, value, problem));
+    const std::string shown = n.IsScalar() ? "'" + scalar_text(n) + "'" : scalar_text(n);
+    throw ConfigError(fmt::format("{}: key '{}': value {} {}", loc, path, shown, problem));
   }
 
  private:
