@@ -2,21 +2,13 @@
 #include <gtest/gtest.h>
 #include <gmock/gmock.h>
 
+#include "config_error.hpp"
 #include "obsloc/config.hpp"
 
 namespace obsloc {
 namespace {
 
 using ::testing::HasSubstr;
-
-std::string error_of(const std::string& text) {
-  try {
-    load_config_text(text, "user.yaml");
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "";
-}
 
 TEST(Config, DefaultIsThePapersSetUp) {
   const Config c = load_config(std::nullopt).config;

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "config_error.hpp"
 #include "obsloc/config.hpp"
 #include "obsloc/simulator.hpp"
 #include "obsloc/trial.hpp"
@@ -282,15 +283,6 @@ TEST(Faults, VelocityBiasShiftsTheMeanOfTheOdometry) {
 }
 
 // --- config --------------------------------------------------------------------------------
-
-std::string error_of(const std::string& text) {
-  try {
-    load_config_text(text, "user.yaml");
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "";
-}
 
 TEST(Faults, DefaultIsOff) {
   const Config c = load_config(std::nullopt).config;
