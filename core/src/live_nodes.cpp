@@ -270,25 +270,22 @@ bool EstimatorNode::admit(std::int64_t t, const std::string& channel) {
   std::optional<std::int64_t> newest = pending_;
   if (!newest && runner_->started()) newest = runner_->utime();
   const bool behind = pending_ ? t < *pending_ : (runner_->started() && t <= runner_->utime());
-  if (!behind) {
-    // Far ahead (more than the runner predicts through): the clock jumped; start afresh.
-    if (newest && t - *newest > kMaxPredictionIntervalUs) {
-      ++clock_resets_;
-      if (options_.log) {
-        options_.log(fmt::format("estimator: clock jumped ahead ({:.3f} s -> {:.3f} s): new filter",
-                                 seconds_of(*newest), seconds_of(t)));
-      }
-      reset();
-    }
-    return true;
-  }
-  if (*newest - t > kClockResetUs) {
+  // A clock that jumped (ahead by more than the runner predicts through, or back by more
+  // than kClockResetUs): count it, say so, and start a new filter.
+  const auto restart = [&](const char* how) {
     ++clock_resets_;
     if (options_.log) {
-      options_.log(fmt::format("estimator: clock restarted ({:.3f} s -> {:.3f} s): new filter",
+      options_.log(fmt::format("estimator: clock {} ({:.3f} s -> {:.3f} s): new filter", how,
                                seconds_of(*newest), seconds_of(t)));
     }
     reset();
+  };
+  if (!behind) {
+    if (newest && t - *newest > kMaxPredictionIntervalUs) restart("jumped ahead");
+    return true;
+  }
+  if (*newest - t > kClockResetUs) {
+    restart("restarted");
     return true;
   }
   ++counts_.stale[channel];
