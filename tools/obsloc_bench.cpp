@@ -77,7 +77,7 @@ HorizonResult closed_loop(Config cfg, int horizon, std::uint64_t seed, int steps
     out.x0.push_back(rti.planned_states().front());
     if (measure_gap) {
       const auto t0 = std::chrono::steady_clock::now();
-      converged.set_plan(xs, us);
+      converged.set_plan(xs, us, k - 1);
       const auto best = converged.solve_at(in, /*shift=*/true);
       conv_time += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (best.ok && best.cost > 0.0) out.gap.push_back(status.cost / best.cost - 1.0);
@@ -144,6 +144,8 @@ int main(int argc, char** argv) {
                  "compare localization with 1 iteration vs converged solves on this many seeds");
   app.add_option("--localization-duration", localization_duration, "s")->capture_default_str();
   app.add_option("--json", json_out, "write the figures as JSON here");
+  std::string config_path;
+  app.add_option("--config", config_path, "a config file over the embedded default (obsloc config --check)");
   app.add_option("--python", python, "the venv's python for CasADi")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
@@ -153,7 +155,15 @@ int main(int argc, char** argv) {
   CPU_SET(0, &set);
   sched_setaffinity(0, sizeof(set), &set);
 
-  const obsloc::LoadedConfig loaded = obsloc::load_config(std::nullopt);
+  const std::optional<std::string> config_file =
+      config_path.empty() ? std::nullopt : std::optional<std::string>(config_path);
+  obsloc::LoadedConfig loaded;
+  try {
+    loaded = obsloc::load_config(config_file);
+  } catch (const obsloc::ConfigError& e) {
+    std::fprintf(stderr, "obsloc_bench: %s\n", e.what());
+    return 2;
+  }
   const Config& cfg = loaded.config;
   const int steps = static_cast<int>(duration / cfg.trial.dt);
   std::vector<int> horizons;
@@ -215,7 +225,7 @@ int main(int argc, char** argv) {
       std::vector<obsloc::ConfigOverride> ov{
           {"nmpc.max_iterations", std::to_string(cap), "bench"},
           {"trial.duration", fmt::format("{}", localization_duration), "bench"}};
-      const obsloc::LoadedConfig lc = obsloc::load_config(std::nullopt, ov);
+      const obsloc::LoadedConfig lc = obsloc::load_config(config_file, ov);
       int conv = 0;
       std::vector<double> tmax, med;
       double sq = 0.0;

@@ -63,7 +63,10 @@ nmpc:
   a_O: 0.021         # eq. 10 amplitude
   eps_O: 0.001       # eq. 10 regularizer
   w_O: 1.0           # eq. 10 weight
-  observability_over_d3: false  # J_O on f_O / d^3 (det O of the range d) instead of f_O
+  observability_distance_power: 2  # J_O on f_O / d^k, k in 0..3. 0: eq. 10 as printed (f_O grows
+                                   #   with d, so pairs fly to the box corners); 2: f_O / d^2, the
+                                   #   velocities' cross product times the bearing rate (obsloc's
+                                   #   default, README "NMPC"); 3: det O of the range d
   w_U: 0.0           # eq. 12 input smoothing weight (the paper's runs use none)
   w_C_follows_trace_P: false   # Remark 3: scale w_C down while tr(P) is large
   x_lower: [-4.0, -4.0, -15.0]  # 8c: saturation of the initial state

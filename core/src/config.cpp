@@ -296,7 +296,7 @@ Config read_config(const Reader& r) {
   n.eps_O = r.positive("nmpc.eps_O", 1e6);
   n.w_O = r.number("nmpc.w_O", 0.0, 1e9);
   n.w_U = r.number("nmpc.w_U", 0.0, 1e9);
-  n.observability_over_d3 = r.boolean("nmpc.observability_over_d3");
+  n.observability_distance_power = r.integer("nmpc.observability_distance_power", 0, 3);
   n.w_C_follows_trace_P = r.boolean("nmpc.w_C_follows_trace_P");
   n.x_lower = r.vec3("nmpc.x_lower", -1e6, 1e6);
   n.x_upper = r.vec3("nmpc.x_upper", -1e6, 1e6);

@@ -84,7 +84,7 @@ void NmpcController::build_problem(bool with_task) {
         std::make_unique<DynamicsResidual>(p.dt, p.dynamics_weight, &psi_));                // 8b
     if (p.w_O > 0.0) {
       stage->add(std::make_unique<ObservabilityResidual>(p.a_O, p.eps_O, p.w_O, &psi_,
-                                                         p.observability_over_d3),
+                                                         p.observability_distance_power),
                  On::kStateInput);                                                          // J_O
     }
     if (with_task) {
@@ -107,19 +107,22 @@ void NmpcController::build_problem(bool with_task) {
   built_ = true;
 }
 
-// Moves the plan forward by one control interval: the new stage k starts control_dt later
-// than the old one, so its input is the old plan's input at that time (piecewise constant).
-void NmpcController::shift_plan() {
+// The warm start is the previous plan moved by the whole stages (delta_t) that elapsed
+// since it was made, its last input held; between two such moves (delta_t = 2 dt: every
+// other step) the plan is re-solved as it stands. Measured against averaging the old plan
+// over the moved grid (which blurs it a little at every step: 100 times a second) and
+// against a grid fixed in absolute time with a shortened first stage: README "NMPC".
+int NmpcController::stages_elapsed(std::int64_t step) const {
   const double q = control_dt_ / params_.dt;  // stages per control step
+  return static_cast<int>(std::floor(static_cast<double>(step) * q + 1e-9));
+}
+
+void NmpcController::shift_plan(std::int64_t step) {
   const int n = params_.horizon;
-  for (int k = 0; k < n; ++k) {
-    const double pos = k + q;
-    const int lo = std::min(n - 1, static_cast<int>(std::floor(pos)));
-    const int hi = std::min(n - 1, lo + 1);
-    const double frac = std::min(1.0, pos - lo);
-    // The average of the old plan over the new stage's interval.
-    shifted_[k] = (1.0 - frac) * u_[lo] + frac * u_[hi];
-  }
+  // Steps may be skipped (a live controller missing an estimate) or restart (a new run).
+  const int m = std::clamp(last_step_ >= 0 && step > last_step_
+                               ? stages_elapsed(step) - stages_elapsed(last_step_) : 0, 0, n);
+  for (int k = 0; k < n; ++k) shifted_[k] = u_[std::min(n - 1, k + m)];  // the last one held
   for (int k = 0; k < n; ++k) u_[k] = clip(shifted_[k], params_.v_min, params_.v_max);
 }
 
@@ -131,7 +134,7 @@ void NmpcController::roll_out() {
     const Eigen::Vector3d& x = x_[k];
     const Eigen::Vector4d& v = u_[k];
     const double c = std::cos(x[2]), s = std::sin(x[2]);
-    Eigen::Vector3d next = x;
+      Eigen::Vector3d next = x;
     next[0] += params_.dt * (c * v[2] - s * v[3] - v[0]);
     next[1] += params_.dt * (s * v[2] + c * v[3] - v[1]);
     if (params_.position_bound_weight <= 0.0) {  // Ceres bounds need a feasible start
@@ -214,21 +217,24 @@ bool NmpcController::plan_is_finite() const {
 }
 
 void NmpcController::set_plan(const std::vector<Eigen::Vector3d>& x,
-                              const std::vector<Eigen::Vector4d>& u) {
+                              const std::vector<Eigen::Vector4d>& u, std::int64_t step) {
+  last_step_ = step;
   std::copy(x.begin(), x.end(), x_.begin());
   std::copy(u.begin(), u.end(), u_.begin());
 }
 
 NmpcController::SolveReport NmpcController::solve_at(const ControllerInput& in, bool shift) {
   prepare(in);
-  if (shift) shift_plan();
+  if (shift) shift_plan(in.step);
+  last_step_ = in.step;
   roll_out();
   return solve();
 }
 
 Input NmpcController::command(const ControllerInput& in, ControllerStatus& status) {
   prepare(in);
-  if (in.step > 0) shift_plan();
+  if (in.step > 0) shift_plan(in.step);
+  last_step_ = in.step;
   roll_out();
   const SolveReport report = solve();
   status.solve_ms = report.solve_ms;

@@ -36,24 +36,24 @@ bool DynamicsResidual::Evaluate(double const* const* p, double* r, double** J) c
 }
 
 ObservabilityResidual::ObservabilityResidual(double a_O, double eps_O, double w_O,
-                                             const double* psi, bool over_d3)
-    : a_O_(a_O), eps_O_(eps_O), sqrt_w_(std::sqrt(w_O)), psi_(psi), over_d3_(over_d3) {}
+                                             const double* psi, int distance_power)
+    : a_O_(a_O), eps_O_(eps_O), sqrt_w_(std::sqrt(w_O)), psi_(psi), power_(distance_power) {}
 
 bool ObservabilityResidual::Evaluate(double const* const* p, double* r, double** J) const {
   const State x(p[0][0], p[0][1], *psi_);
   const PlanarInput v(p[1][0], p[1][1], p[1][2], p[1][3]);
   Eigen::Matrix<double, 1, 7> grad;
   double f = f_O(x, v, J != nullptr ? &grad : nullptr);
-  if (over_d3_) {
-    // g = f / d^3, grad g = grad f / d^3 - 3 f / d^5 [x, y, 0, ...].
+  if (power_ > 0) {
+    // g = f / d^k, grad g = grad f / d^k - k f / d^(k+2) [x, y, 0, ...].
     const double d2 = std::max(x[0] * x[0] + x[1] * x[1], 1e-12);
-    const double d3 = d2 * std::sqrt(d2);
+    const double dk = power_ == 2 ? d2 : std::pow(d2, 0.5 * power_);
     if (J != nullptr) {
-      grad /= d3;
-      grad[0] -= 3.0 * f * x[0] / (d3 * d2);
-      grad[1] -= 3.0 * f * x[1] / (d3 * d2);
+      grad /= dk;
+      grad[0] -= power_ * f * x[0] / (dk * d2);
+      grad[1] -= power_ * f * x[1] / (dk * d2);
     }
-    f /= d3;
+    f /= dk;
   }
   const double denom = std::abs(f) + eps_O_;
   r[0] = sqrt_w_ * a_O_ / denom;

@@ -8,6 +8,7 @@
 // blocks live as long as the controller: a step only rewrites values and solves.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -55,8 +56,10 @@ class NmpcController : public Controller {
     double preprocessor_ms = 0.0, residual_ms = 0.0, jacobian_ms = 0.0, linear_solver_ms = 0.0;
   };
   const SolveReport& last_report() const { return last_report_; }
-  // Replaces the plan (x_0..x_N, u_0..u_{N-1}); x_0 is overwritten by the next solve.
-  void set_plan(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen::Vector4d>& u);
+  // Replaces the plan (x_0..x_N, u_0..u_{N-1}), made at control step `step`; x_0 is
+  // overwritten by the next solve.
+  void set_plan(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen::Vector4d>& u,
+                std::int64_t step);
   // Solves from the current plan (shifted first if `shift`, as command() does) with
   // x_0 = sat(in.estimate), without the fallback: for benchmarks comparing solver settings
   // on the same warm start.
@@ -65,7 +68,8 @@ class NmpcController : public Controller {
  private:
   void build_problem(bool with_task);
   void initial_guess();
-  void shift_plan();
+  int stages_elapsed(std::int64_t step) const;
+  void shift_plan(std::int64_t step);
   void roll_out();
   void prepare(const ControllerInput& in);
   SolveReport solve();
@@ -77,6 +81,7 @@ class NmpcController : public Controller {
   std::unique_ptr<ceres::Problem> problem_;
   std::vector<Eigen::Vector3d> x_;       // x_0 .. x_N; [x, y] of each is a parameter block
   double psi_ = 0.0;                     // the horizon's relative yaw (residual data)
+  std::int64_t last_step_ = -1;          // the step of the current plan
   std::vector<Eigen::Vector4d> u_;       // u_0 .. u_{N-1} (parameter blocks)
   std::vector<Eigen::Vector4d> shifted_; // the warm start: the fallback plan
   std::vector<Eigen::Vector2d> reference_;  // p~_k for J_C, k = 0..N

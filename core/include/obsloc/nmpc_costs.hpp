@@ -33,19 +33,21 @@ class DynamicsResidual final : public ceres::SizedCostFunction<2, 2, 4, 2> {
 // printed, a_O / (f_O + eps_O), is singular where f_O = -eps_O and rewards negative f_O,
 // yet det O < 0 is as observable as det O > 0; |f_O| makes both signs equally good.
 // Parameters: p_k, u_k.
-// With `over_d3`, f_O / d^3 takes the place of f_O: det O of the range d itself (eq. 2)
-// rather than of d^2 / 2 (eq. 6), which does not reward distance for its own sake.
+// With `distance_power` k > 0, f_O / d^k takes the place of f_O. k = 3: det O of the range d
+// itself (eq. 2) rather than of d^2 / 2 (eq. 6). k = 2: with the factored eq. 6,
+// f_O / d^2 = 2 (v_i x R v_j) (p x v_rel) / d^2, the velocities' cross product times the
+// bearing rate of p, which is what the tangential accuracy needs; f_O alone grows with d.
 class ObservabilityResidual final : public ceres::SizedCostFunction<1, 2, 4> {
  public:
   ObservabilityResidual(double a_O, double eps_O, double w_O, const double* psi,
-                        bool over_d3 = false);
+                        int distance_power = 0);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
  private:
   double a_O_, eps_O_, sqrt_w_;
   const double* psi_;
-  bool over_d3_;
+  int power_;
 };
 
 // J_C (eq. 11): sqrt(w_C) (p_k - p~_k). The reference and the weight are read from

@@ -12,7 +12,7 @@ struct NmpcParams {
   double a_O = 0.021;
   double eps_O = 0.001;
   double w_O = 1.0;
-  bool observability_over_d3 = false;  // J_O on f_O / d^3 (det O of the range) instead of f_O
+  int observability_distance_power = 2;  // J_O on f_O / d^k; 0 = eq. 10 as printed (nmpc_costs.hpp)
   // J_C (eq. 11): w_C * ||p_k - p~_k||^2; the task sets w_C (0 when there is none).
   bool w_C_follows_trace_P = false;  // Remark 3: w_C scaled by tr(P0) / tr(P), capped at w_C
   // J_U (eq. 12): w_U * ||u_k - u_{k-1}||^2.

@@ -2,4 +2,3 @@ ekf:
   gating: true
   gate_chi2: 6.63
 nmpc:
-  observability_over_d3: false
