@@ -73,7 +73,8 @@ TEST(NmpcCosts, AnalyticJacobiansMatchNumericDifferentiation) {
     stage.add(std::make_unique<ObservabilityResidual>(0.021, 0.001, 1.0, &psi), StageCost::On::kStateInput);
     stage.add(std::make_unique<TrackingResidual>(&ref, &w), StageCost::On::kNextState);
     stage.add(std::make_unique<SafeDistanceResidual>(0.1, 1e4), StageCost::On::kNextState);
-    stage.add(std::make_unique<PositionBoundResidual>(-0.04, 0.02, 1e4), StageCost::On::kNextState);
+    const Eigen::Vector2d lo(-0.04, -0.04), hi(0.02, 0.02);
+    stage.add(std::make_unique<PositionBoundResidual>(&lo, &hi, 1e4), StageCost::On::kNextState);
     EXPECT_EQ(stage.num_residuals(), 2 + 1 + 2 + 1 + 2);
     expect_jacobians_match(stage, {x, u, close}, "stage");
   }

@@ -28,6 +28,8 @@ NmpcController::NmpcController(const NmpcParams& params, double control_dt)
   u_.assign(n, Eigen::Vector4d::Zero());
   shifted_.assign(n, Eigen::Vector4d::Zero());
   reference_.assign(n + 1, Eigen::Vector2d::Zero());
+  p_lower_.assign(n + 1, Eigen::Vector2d::Constant(params_.p_min));
+  p_upper_.assign(n + 1, Eigen::Vector2d::Constant(params_.p_max));
   initial_guess();
 }
 
@@ -94,7 +96,8 @@ void NmpcController::build_problem(bool with_task) {
       stage->add(std::make_unique<SafeDistanceResidual>(d_plan, p.d_safe_weight), On::kNextState);  // 8d
     }
     if (p.position_bound_weight > 0.0) {
-      stage->add(std::make_unique<PositionBoundResidual>(p.p_min, p.p_max, p.position_bound_weight),
+      stage->add(std::make_unique<PositionBoundResidual>(&p_lower_[k + 1], &p_upper_[k + 1],
+                                                         p.position_bound_weight),
                  On::kNextState);                                                           // 8f
     }
     problem_->AddResidualBlock(stage.release(), nullptr, x_[k].data(), u_[k].data(), x_[k + 1].data());
@@ -154,6 +157,16 @@ void NmpcController::prepare(const ControllerInput& in) {
     x_[0].head<2>() = in.estimate.head<2>();  // converged: no blind spot outside the box
   }
   psi_ = x_[0][2];  // constant over the horizon (zero yaw rates)
+  // 8f: a plan from an x_0 outside the box cannot be inside it at once; the penalty would
+  // then close a dynamics gap (8b) rather than fly back, and the pair would keep drifting
+  // away (measured: 72 m). So stage k's bounds are the box widened to x_0 minus what robot
+  // i's own velocity alone can win back in k stages; inside the box they are the box.
+  const double back = std::min(std::abs(params_.v_min), std::abs(params_.v_max)) * params_.dt;
+  for (int k = 0; k <= params_.horizon; ++k) {
+    const Eigen::Array2d win = Eigen::Array2d::Constant(back * k);
+    p_upper_[k] = (x_[0].head<2>().array() - win).max(params_.p_max).matrix();
+    p_lower_[k] = (x_[0].head<2>().array() + win).min(params_.p_min).matrix();
+  }
   if (with_task) {
     double w = in.task->weight();
     if (params_.w_C_follows_trace_P) {

@@ -90,6 +90,23 @@ bool SmoothingResidual::Evaluate(double const* const* p, double* r, double** J) 
   return true;
 }
 
+PositionBoundResidual::PositionBoundResidual(const Eigen::Vector2d* lo, const Eigen::Vector2d* hi,
+                                             double weight)
+    : lo_(lo), hi_(hi), sqrt_w_(std::sqrt(weight)) {}
+
+bool PositionBoundResidual::Evaluate(double const* const* p, double* r, double** J) const {
+  for (int i = 0; i < 2; ++i) {
+    const double v = p[0][i], lo = (*lo_)[i], hi = (*hi_)[i];
+    const double excess = v > hi ? v - hi : (v < lo ? v - lo : 0.0);
+    r[i] = sqrt_w_ * excess;
+    if (J != nullptr && J[0] != nullptr) {
+      J[0][2 * i] = (i == 0 && excess != 0.0) ? sqrt_w_ : 0.0;
+      J[0][2 * i + 1] = (i == 1 && excess != 0.0) ? sqrt_w_ : 0.0;
+    }
+  }
+  return true;
+}
+
 SafeDistanceResidual::SafeDistanceResidual(double d_safe, double weight)
     : d_safe_(d_safe), sqrt_w_(std::sqrt(weight)) {}
 

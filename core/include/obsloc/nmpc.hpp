@@ -85,6 +85,7 @@ class NmpcController : public Controller {
   std::vector<Eigen::Vector4d> u_;       // u_0 .. u_{N-1} (parameter blocks)
   std::vector<Eigen::Vector4d> shifted_; // the warm start: the fallback plan
   std::vector<Eigen::Vector2d> reference_;  // p~_k for J_C, k = 0..N
+  std::vector<Eigen::Vector2d> p_lower_, p_upper_;  // 8f bounds of p_k, k = 0..N (residual data)
   double sqrt_w_C_ = 0.0;
   bool built_ = false;
   bool task_active_ = false;

@@ -101,8 +101,22 @@ class BoxPenaltyResidual final : public ceres::SizedCostFunction<kRows, kBlockSi
 
 // 8e as a penalty on u_k = [v_i^x, v_i^y, v_j^x, v_j^y]: [v_min, v_max] per component.
 using InputBoundResidual = BoxPenaltyResidual<4, 4>;
-// 8f as a penalty on p_k: [p_min, p_max] on x and on y.
-using PositionBoundResidual = BoxPenaltyResidual<2, 2>;
+
+// 8f as a penalty on p_k: sqrt(w) (p - hi)+ and sqrt(w) (p - lo)- on x and on y. The bounds
+// are read from storage the controller sets every step: [p_min, p_max], widened while x_0 is
+// outside the box to what the robots can win back by stage k (nmpc.cpp, prepare).
+// Parameters: p_k.
+class PositionBoundResidual final : public ceres::SizedCostFunction<2, 2> {
+ public:
+  PositionBoundResidual(const Eigen::Vector2d* lo, const Eigen::Vector2d* hi, double weight);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  const Eigen::Vector2d* lo_;
+  const Eigen::Vector2d* hi_;
+  double sqrt_w_;
+};
 
 // 8d as a penalty: sqrt(w) max(0, d_safe - ||p_k||). Parameters: p_k.
 class SafeDistanceResidual final : public ceres::SizedCostFunction<1, 2> {
