@@ -192,6 +192,22 @@ TEST(Nmpc, SafeDistanceHoldsFromAStartPointTwoMetresApart) {
   }
 }
 
+// From a relative position outside the 8f box (a converged estimate, so 8c does not
+// saturate it), the pair flies back into the box about as fast as robot i alone could.
+TEST(Nmpc, APairOutsideThePositionBoxFliesBackIntoIt) {
+  const Config c = default_config();
+  for (const Pose& j : {pose(9.0, 0.0, 0.4), pose(-6.0, 7.0, -2.0), pose(1.0, -8.0, 2.8)}) {
+    TruthLoop loop(c, pose(0, 0, 0), j);
+    NmpcController ctrl(c.nmpc, c.trial.dt);
+    int back = -1;
+    loop.run(ctrl, 400, [&](int k, const ControllerInput& in, const Input&, const ControllerStatus&) {
+      if (back < 0 && in.estimate.head<2>().cwiseAbs().maxCoeff() <= c.nmpc.p_max + 0.1) back = k;
+    });
+    // 5 m to win back at robot i's 2 m/s is 2.5 s; allow 4 s.
+    EXPECT_GE(back, 0) << "robot j starting at " << j.x << ", " << j.y << " is not back after 4 s";
+  }
+}
+
 // One warm-started iteration (the shifted previous plan) must reach a plan at least as
 // good as three iterations from the cold initial guess, at the same states. (Measured on
 // this loop: >= 90 % of steps against 1-3 cold iterations; against 5 cold iterations 57 %
