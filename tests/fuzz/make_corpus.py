@@ -30,7 +30,7 @@ write("fuzz_config", "default.yaml", default_yaml)
 write("fuzz_config", "short-trial.yaml", "trial:\n  duration: 5.0\n  dt: 0.02\n")
 write("fuzz_config", "flow-style.yaml", "estimator: {kind: single}\nnmpc: {horizon: 25, x_lower: [-5, -5, -10]}\n")
 write("fuzz_config", "formation.yaml", "task:\n  scenario: formation\n  formation: [2.0, 0.5]\n  w_C: 1.0\n")
-write("fuzz_config", "booleans.yaml", "ekf:\n  gating: true\n  gate_chi2: 6.63\nnmpc:\n")
+write("fuzz_config", "booleans.yaml", "ekf:\n  gating: true\n  gate_chi2: 6.63\n")
 write("fuzz_config", "unknown-key.yaml", "sim:\n  no_such_key: 1\n")  # an error path
 
 keys = sorted(set(re.findall(r"^\s*([a-zA-Z_][a-zA-Z0-9_]*):", default_yaml, re.M)))

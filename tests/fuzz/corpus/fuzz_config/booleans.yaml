@@ -1,4 +1,3 @@
 ekf:
   gating: true
   gate_chi2: 6.63
-nmpc:
