@@ -307,5 +307,29 @@ TEST(Nmpc, WarmStartMovesThePlanByTheElapsedStages) {
   expect_moved_by(3, "step 14");
 }
 
+
+// CONTROLLER_STATUS.cost_observability is J_O of the returned plan in the form the solver
+// minimizes: w_O (a_O / (|f_O / d^k| + eps_O))^2 summed over the stages.
+TEST(Nmpc, StatusReportsTheObservabilityCostTheSolverMinimizes) {
+  for (int power : {0, 2}) {
+    Config c = default_config();
+    c.nmpc.observability_distance_power = power;
+    NmpcController ctrl(c.nmpc, c.trial.dt);
+    ControllerInput in;
+    in.estimate = State(2.0, -1.0, 0.7);
+    ControllerStatus status;
+    ctrl.command(in, status);
+    double expected = 0.0;
+    const auto& x = ctrl.planned_states();
+    const auto& u = ctrl.planned_inputs();
+    for (int k = 0; k < c.nmpc.horizon; ++k) {
+      const State xk(x[k][0], x[k][1], in.estimate[2]);
+      const double g = f_O(xk, u[k]) / std::pow(xk.head<2>().squaredNorm(), 0.5 * power);
+      const double r = c.nmpc.a_O / (std::abs(g) + c.nmpc.eps_O);
+      expected += c.nmpc.w_O * r * r;
+    }
+    EXPECT_NEAR(status.cost_observability, expected, 1e-9 * std::max(1.0, expected)) << "k = " << power;
+  }
+}
 }  // namespace
 }  // namespace obsloc

@@ -137,7 +137,7 @@ void NmpcController::roll_out() {
     const Eigen::Vector3d& x = x_[k];
     const Eigen::Vector4d& v = u_[k];
     const double c = std::cos(x[2]), s = std::sin(x[2]);
-      Eigen::Vector3d next = x;
+    Eigen::Vector3d next = x;
     next[0] += params_.dt * (c * v[2] - s * v[3] - v[0]);
     next[1] += params_.dt * (s * v[2] + c * v[3] - v[1]);
     if (params_.position_bound_weight <= 0.0) {  // Ceres bounds need a feasible start
@@ -284,11 +284,16 @@ double NmpcController::plan_cost() const {
   return 2.0 * cost;
 }
 
+// J_O of the plan, through the residual the solver uses (one place for eq. 10's form).
 double NmpcController::plan_observability_cost() const {
+  const ObservabilityResidual j_o(params_.a_O, params_.eps_O, params_.w_O, &psi_,
+                                  params_.observability_distance_power);
   double j = 0.0;
   for (int k = 0; k < params_.horizon; ++k) {
-    const double r = params_.a_O / (std::abs(f_O(x_[k], u_[k])) + params_.eps_O);
-    j += params_.w_O * r * r;
+    const double* blocks[2] = {x_[k].data(), u_[k].data()};
+    double r = 0.0;
+    j_o.Evaluate(blocks, &r, nullptr);
+    j += r * r;
   }
   return j;
 }
