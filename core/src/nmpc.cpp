@@ -245,11 +245,7 @@ NmpcController::SolveReport NmpcController::solve_at(const ControllerInput& in, 
 }
 
 Input NmpcController::command(const ControllerInput& in, ControllerStatus& status) {
-  prepare(in);
-  if (in.step > 0) shift_plan(in.step);
-  last_step_ = in.step;
-  roll_out();
-  const SolveReport report = solve();
+  const SolveReport report = solve_at(in, /*shift=*/in.step > 0);
   status.solve_ms = report.solve_ms;
   status.iterations = report.iterations;
   status.termination = report.termination;

@@ -60,9 +60,9 @@ class NmpcController : public Controller {
   // overwritten by the next solve.
   void set_plan(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen::Vector4d>& u,
                 std::int64_t step);
-  // Solves from the current plan (shifted first if `shift`, as command() does) with
-  // x_0 = sat(in.estimate), without the fallback: for benchmarks comparing solver settings
-  // on the same warm start.
+  // Solves from the current plan (moved first if `shift`) with x_0 = sat(in.estimate),
+  // without the fallback: command() is this plus the fallback; benchmarks call it to compare
+  // solver settings on the same warm start.
   SolveReport solve_at(const ControllerInput& in, bool shift);
 
  private:
