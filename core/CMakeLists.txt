@@ -11,6 +11,7 @@ add_library(obsloc_core STATIC
   src/config.cpp
   src/controller_factory.cpp
   src/ekf.cpp
+  src/fusion_horizon.cpp
   src/ekf_bank.cpp
   src/estimator_runner.cpp
   src/event_log.cpp

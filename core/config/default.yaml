@@ -29,8 +29,8 @@ faults:  # sensor faults the simulator injects (core/include/obsloc/faults.hpp);
   nlos_burst_rate: 0.0           # 1/s, non-line-of-sight bursts start at this rate
   nlos_burst_duration: 1.0       # s, every range of a burst is too long by the burst's bias
   nlos_bias: [0.3, 2.0]          # m, [min, max]: each burst's bias is drawn uniform in it
-  range_delay: 0.0               # s, ranges reach the estimator this late (fused as current)
-  odometry_delay: 0.0            # s, velocities reach the estimator this late (fused as current)
+  range_delay: 0.0               # s, ranges reach the estimator this late (see estimator.fusion_lag)
+  odometry_delay: 0.0            # s, velocities reach the estimator this late (see estimator.fusion_lag)
   velocity_bias_i: [0.0, 0.0, 0.0]  # [m/s, m/s, rad/s] added to robot i's measured vx, vy, r
   velocity_bias_j: [0.0, 0.0, 0.0]  # the same for robot j
 
@@ -52,6 +52,9 @@ estimator:
   prune_log_ratio: -30.0  # bank: drop hypotheses this far below the best (log likelihood)
   nis_cap: 9.0         # bank: cap on one range's NIS in the weights (outlier tolerance)
   merge_distance: 0.3  # bank: merge hypotheses closer than this (m, rad)
+  fusion_lag: 0.0      # s: fuse time-stamped velocities and ranges this far behind now and
+                       #   predict the estimate to now (exact for delays up to it; whole
+                       #   steps of trial.dt); 0: fuse on arrival as current
 
 random:
   v_max: 2.0     # m/s, per-axis velocity uniform in [-v_max, v_max]

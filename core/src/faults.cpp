@@ -38,7 +38,7 @@ FaultInjector::FaultInjector(const FaultParams& params, std::uint64_t trial_seed
       dropout_rng_(fault_rng(trial_seed, FaultStream::kDropout)),
       nlos_rng_(fault_rng(trial_seed, FaultStream::kNlos)),
       range_queue_(static_cast<std::size_t>(params.range_delay_steps)),
-      odometry_queue_(static_cast<std::size_t>(params.odometry_delay_steps), Input::Zero()) {}
+      odometry_queue_(static_cast<std::size_t>(params.odometry_delay_steps)) {}
 
 Measurements FaultInjector::apply(const Measurements& measured) {
   const FaultParams& p = params_;
@@ -48,8 +48,9 @@ Measurements FaultInjector::apply(const Measurements& measured) {
   m.velocities.segment<3>(kVix) += p.velocity_bias_i;
   m.velocities.segment<3>(kVjx) += p.velocity_bias_j;
   if (p.odometry_delay_steps > 0) {
-    odometry_queue_.push_back(m.velocities);
-    m.velocities = odometry_queue_.front();
+    odometry_queue_.push_back(DelayedVelocities{m.velocities, m.velocities_step});
+    m.velocities = odometry_queue_.front().velocities;
+    m.velocities_step = odometry_queue_.front().step;
     odometry_queue_.pop_front();
   }
 
@@ -82,9 +83,10 @@ Measurements FaultInjector::apply(const Measurements& measured) {
     }
   }
   if (p.range_delay_steps > 0) {
-    range_queue_.push_back(DelayedRange{m.has_range, m.range});
+    range_queue_.push_back(DelayedRange{m.has_range, m.range, m.range_step});
     m.has_range = range_queue_.front().has_range;
     m.range = range_queue_.front().range;
+    m.range_step = range_queue_.front().step;
     range_queue_.pop_front();
   }
   return m;

@@ -51,18 +51,23 @@ ground_truth_t truth_message(std::int64_t utime, const Pose& pose_i, const Pose&
 
 relative_estimate_t estimate_message(std::int64_t utime, const RelativeEstimator& ekf,
                                      const RangeUpdate& update) {
+  return estimate_message(utime, ekf.state(), ekf.covariance(), ekf.hypotheses(), update);
+}
+
+relative_estimate_t estimate_message(std::int64_t utime, const State& x, const Covariance& P,
+                                     int hypotheses, const RangeUpdate& update) {
   relative_estimate_t m{};
   m.utime = utime;
-  m.x = ekf.state()[0];
-  m.y = ekf.state()[1];
-  m.psi = ekf.state()[2];
+  m.x = x[0];
+  m.y = x[1];
+  m.psi = x[2];
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) m.covariance[r][c] = ekf.covariance()(r, c);
+    for (int c = 0; c < 3; ++c) m.covariance[r][c] = P(r, c);
   m.range_used = update.used;
   m.range_gated = update.gated;
   m.innovation = update.innovation;
   m.nis = update.nis;
-  m.hypotheses = ekf.hypotheses();
+  m.hypotheses = hypotheses;
   return m;
 }
 

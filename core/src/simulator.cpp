@@ -64,6 +64,8 @@ Measurements Simulator::step(const Input& u) {
   m.height_j = pose_j_.height;
   m.has_range = (step_ % params_.range_period_steps) == 0;
   if (m.has_range) m.range = std::max(0.0, true_distance() + range_noise);
+  m.velocities_step = step_;
+  m.range_step = step_;
   return faults_.apply(m);
 }
 

@@ -9,6 +9,7 @@
 #include "obsloc/angles.hpp"
 #include "obsloc/controller_factory.hpp"
 #include "obsloc/estimator.hpp"
+#include "obsloc/fusion_horizon.hpp"
 #include "obsloc/message_sink.hpp"
 #include "obsloc/messages.hpp"
 #include "obsloc/simulator.hpp"
@@ -42,8 +43,8 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
     pj.yaw = *spec.relative_yaw;
     return Simulator(cfg.sim, pi, pj, spec.seed);
   }();
-  const std::unique_ptr<RelativeEstimator> estimator = make_estimator(cfg.estimator, cfg.ekf);
-  RelativeEstimator& ekf = *estimator;
+  FusionHorizon estimator(make_estimator(cfg.estimator, cfg.ekf), cfg.ekf,
+                          cfg.estimator.fusion_lag_steps, dt);
   const Task task(cfg.task);
   std::unique_ptr<Controller> controller = make_controller(spec.controller, cfg, spec.seed);
   MessageSink sink(spec.log_path, spec.lcm_url);
@@ -75,9 +76,10 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
   auto record = [&](std::int64_t step, const RangeUpdate& update) {
     const std::int64_t utime = step_utime(step, dt);
     sink.emit("GROUND_TRUTH", utime, truth_message(utime, sim));
-    sink.emit("RELATIVE_ESTIMATE", utime, estimate_message(utime, ekf, update));
+    sink.emit("RELATIVE_ESTIMATE", utime,
+              estimate_message(utime, estimator.state(), estimator.covariance(), estimator.hypotheses(), update));
     const State truth = sim.relative_truth();
-    Eigen::Vector3d e = ekf.state() - truth;
+    Eigen::Vector3d e = estimator.state() - truth;
     e[2] = wrap_angle(e[2]);
     times.push_back(static_cast<double>(step) * dt);
     errors.push_back(e);
@@ -92,8 +94,8 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
     ControllerInput in;
     in.step = k;
     in.t = t;
-    in.estimate = ekf.state();
-    in.covariance = ekf.covariance();
+    in.estimate = estimator.state();
+    in.covariance = estimator.covariance();
     in.task = task.active() ? &task : nullptr;
     const Input u = controller->command(in, status);
 
@@ -125,8 +127,6 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
     const std::int64_t utime_next = step_utime(k + 1, dt);
     sink.emit("ODOMETRY_I", utime_next, odometry_message(utime_next, 0, m));
     sink.emit("ODOMETRY_J", utime_next, odometry_message(utime_next, 1, m));
-    ekf.predict(m.velocities, dt);
-    RangeUpdate update;
     if (m.has_range) {
       obsloc::range_t r{};
       r.utime = utime_next;
@@ -134,9 +134,8 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
       r.to_robot = 1;
       r.range = m.range;
       sink.emit("RANGE", utime_next, r);
-      update = ekf.update_range(m.range, m.height_j - m.height_i);
     }
-    record(k + 1, update);
+    record(k + 1, estimator.step(k + 1, m, u));
   }
   sink.finish();
 

@@ -27,6 +27,9 @@ struct EstimatorParams {
   double prune_log_ratio = -30.0;  // drop a hypothesis this far below the best (log weight)
   double nis_cap = 9.0;       // a single range's weight update is capped at this NIS
   double merge_distance = 0.3;     // m and rad: hypotheses this close are merged
+  // Fuse time-stamped measurements this many steps behind now (fusion_horizon.hpp); 0: on
+  // arrival, as current.
+  int fusion_lag_steps = 0;
 };
 
 std::unique_ptr<RelativeEstimator> make_estimator(const EstimatorParams& estimator,

@@ -7,7 +7,9 @@
 // at most trial.dt), then the range update if there is a range. The first call only starts
 // the clock (the configured initial estimate stands at that time). Ranges may be missing for
 // any number of steps: the estimate then only predicts, says so (range_used = false in its
-// message), and the runner counts the outage.
+// message), and the runner counts the outage. Messages are fused at the time they carry, which
+// is their arrival time (the simulator node publishes delayed measurements when they arrive):
+// estimator.fusion_lag (fusion_horizon.hpp) is not applied here, only in run_trial.
 #pragma once
 
 #include <cstdint>

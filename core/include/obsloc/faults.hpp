@@ -33,9 +33,11 @@ struct FaultParams {
   int nlos_burst_steps = 0;
   double nlos_bias_min = 0.3;  // m
   double nlos_bias_max = 2.0;  // m
-  // Delays: the estimator receives at step k what was measured at step k - D, and fuses it
-  // as current (no time stamps, no retrodiction). Before the first delayed measurement
-  // arrives it has no range and zero velocities (the robots are taken to hover).
+  // Delays: the estimator receives at step k what was measured at step k - D, with its time
+  // stamp (Measurements::velocities_step, range_step). With estimator.fusion_lag = 0 it fuses
+  // them as current; a fusion lag >= D fuses them at their own time (fusion_horizon.hpp).
+  // Before the first delayed measurement arrives there is no range and the velocities are
+  // zeros stamped 0 (none yet).
   int range_delay_steps = 0;
   int odometry_delay_steps = 0;
   // Constant biases added to the measured [vx, vy, r] of robot i and robot j.
@@ -61,6 +63,11 @@ class FaultInjector {
   struct DelayedRange {
     bool has_range = false;
     double range = 0.0;
+    std::int64_t step = 0;
+  };
+  struct DelayedVelocities {
+    Input velocities = Input::Zero();
+    std::int64_t step = 0;  // 0: none yet
   };
 
   FaultParams params_;
@@ -70,7 +77,7 @@ class FaultInjector {
   int nlos_burst_left_ = 0;
   double nlos_bias_ = 0.0;      // m, the current NLOS burst's bias
   std::deque<DelayedRange> range_queue_;
-  std::deque<Input> odometry_queue_;
+  std::deque<DelayedVelocities> odometry_queue_;
   std::int64_t dropped_ = 0;
   std::int64_t nlos_ = 0;
 };
