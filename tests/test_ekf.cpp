@@ -177,5 +177,71 @@ TEST(EkfBank, StartsOnTheFirstRangeCircle) {
   EXPECT_EQ(bank.hypotheses(), c.estimator.bearings * c.estimator.yaws);
 }
 
+// Kidnapped: 20 s on one pair, then the ranges and velocities of another pair (another seed)
+// whose relative state is elsewhere. A converged bank is then locked on a wrong estimate;
+// with the restart on, the median NIS exposes it and the bank starts again and converges
+// on the new pair; with it off, it stays wrong. Ten seeds; the margins are on counts.
+TEST(EkfBank, RestartsWhenTheInnovationsSayItIsLostAndConvergesAgain) {
+  Config on = default_config();
+  on.estimator.restart_median_nis = 3.0;
+  Config off = on;
+  off.estimator.restart_median_nis = 0.0;
+  int recovered_on = 0, recovered_off = 0, seeds_restarted = 0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    for (const Config* c : {&on, &off}) {
+      Flight first(*c, seed), second(*c, seed + 100);
+      EkfBank bank(c->estimator, c->ekf);
+      long restarts_before_switch = -1;
+      bool checked_restart = false;
+      for (int k = 0; k < 6000; ++k) {  // 20 s on the first pair, 40 s on the second
+        const Measurements m1 = first.step(k), m2 = second.step(k);
+        const Measurements& m = k < 2000 ? m1 : m2;
+        if (k == 2000) restarts_before_switch = bank.restarts();
+        bank.predict(m.velocities, c->trial.dt);
+        const long before = bank.restarts();
+        const State estimate_before = bank.state();
+        bank.update_range(m.range, m.height_j - m.height_i);
+        if (bank.restarts() > before && !checked_restart) {
+          checked_restart = true;
+          // The new bank holds every initial hypothesis and, reported, the one it had.
+          EXPECT_EQ(bank.hypotheses(), c->estimator.bearings * c->estimator.yaws + 1);
+          EXPECT_LT((bank.state() - estimate_before).head<2>().norm(), 0.1);
+        }
+      }
+      const Eigen::Vector3d e = error_of(bank.state(), second.sim.relative_truth());
+      const bool recovered = e.head<2>().norm() < 0.5 && std::abs(e[2]) < 0.25;
+      if (c == &on) {
+        EXPECT_EQ(restarts_before_switch, 0) << "restart on consistent data, seed " << seed;
+        recovered_on += recovered ? 1 : 0;
+        seeds_restarted += bank.restarts() > 0 ? 1 : 0;
+      } else {
+        EXPECT_EQ(bank.restarts(), 0);
+        recovered_off += recovered ? 1 : 0;
+      }
+    }
+  }
+  EXPECT_GE(seeds_restarted, 9);
+  EXPECT_GE(recovered_on, 9);
+  EXPECT_LE(recovered_off, 5);
+  RecordProperty("recovered_on", recovered_on);
+  RecordProperty("recovered_off", recovered_off);
+}
+
+// On consistent data the restart does not fire: 10 seeds of 60 s of the random baseline.
+TEST(EkfBank, DoesNotRestartOnConsistentData) {
+  Config c = default_config();
+  c.estimator.restart_median_nis = 3.0;
+  for (std::uint64_t seed = 11; seed <= 20; ++seed) {
+    Flight f(c, seed);
+    EkfBank bank(c.estimator, c.ekf);
+    for (int k = 0; k < 6000; ++k) {
+      const Measurements m = f.step(k);
+      bank.predict(m.velocities, c.trial.dt);
+      bank.update_range(m.range, m.height_j - m.height_i);
+    }
+    EXPECT_EQ(bank.restarts(), 0) << "seed " << seed;
+  }
+}
+
 }  // namespace
 }  // namespace obsloc

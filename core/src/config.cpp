@@ -285,6 +285,8 @@ Config read_config(const Reader& r) {
   c.estimator.prune_log_ratio = r.number("estimator.prune_log_ratio", -1e6, -1e-3);
   c.estimator.nis_cap = r.positive("estimator.nis_cap", 1e9);
   c.estimator.merge_distance = r.number("estimator.merge_distance", 0.0, 100.0);
+  c.estimator.restart_median_nis = r.number("estimator.restart_median_nis", 0.0, 1e6);
+  c.estimator.restart_window = r.integer("estimator.restart_window", 1, 1000000);
   c.estimator.fusion_lag_steps = whole_steps(r, "estimator.fusion_lag", c.trial.dt, 10.0);
 
   c.random.v_max = r.number("random.v_max", 0.0, 100.0);

@@ -19,8 +19,12 @@ std::unique_ptr<RelativeEstimator> make_estimator(const EstimatorParams& estimat
 EkfBank::EkfBank(const EstimatorParams& params, const EkfParams& ekf)
     : params_(params), ekf_params_(ekf), prior_(ekf) {
   const auto n = static_cast<std::size_t>(params.bearings * params.yaws);
-  filters_.reserve(n);
-  log_weights_.reserve(n);
+  filters_.reserve(n + 1);
+  log_weights_.reserve(n + 1);
+  if (params.restart_median_nis > 0.0) {
+    nis_window_.reserve(static_cast<std::size_t>(params.restart_window));
+    nis_scratch_.reserve(static_cast<std::size_t>(params.restart_window));
+  }
 }
 
 void EkfBank::start(double range, double dh) {
@@ -79,7 +83,39 @@ RangeUpdate EkfBank::update_range(double range, double dh) {
   best_ = static_cast<std::size_t>(
       std::max_element(log_weights_.begin(), log_weights_.end()) - log_weights_.begin());
   // The best hypothesis' own update: its innovation, NIS and gate decision.
-  return updates_[best_];
+  const RangeUpdate reported = updates_[best_];
+  if (params_.restart_median_nis > 0.0 && (reported.used || reported.gated) &&
+      inconsistent(reported.nis)) {
+    // Start again on this range's circle; the hypothesis that was reported stays among the
+    // new ones, at the same weight, in case the inconsistency passes (an NLOS burst).
+    const RelativeEkf kept = filters_[best_];
+    filters_.clear();
+    log_weights_.clear();
+    start(range, dh);
+    filters_.push_back(kept);
+    log_weights_.push_back(0.0);
+    updates_.assign(filters_.size(), RangeUpdate{});
+    best_ = filters_.size() - 1;
+    nis_window_.clear();
+    nis_next_ = 0;
+    ++restarts_;
+  }
+  return reported;
+}
+
+bool EkfBank::inconsistent(double nis) {
+  const auto window = static_cast<std::size_t>(params_.restart_window);
+  if (nis_window_.size() < window) {
+    nis_window_.push_back(nis);
+  } else {
+    nis_window_[nis_next_] = nis;
+    nis_next_ = (nis_next_ + 1) % window;
+  }
+  if (nis_window_.size() < window) return false;  // not enough ranges since the (re)start
+  nis_scratch_.assign(nis_window_.begin(), nis_window_.end());
+  const auto mid = nis_scratch_.begin() + static_cast<std::ptrdiff_t>(window / 2);
+  std::nth_element(nis_scratch_.begin(), mid, nis_scratch_.end());
+  return *mid > params_.restart_median_nis;
 }
 
 void EkfBank::prune_and_merge() {

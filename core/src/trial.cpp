@@ -141,6 +141,7 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
 
   result.metrics = compute_metrics(times, errors, cfg.metrics);
   result.solver_failures = status.solver_failures;
+  result.estimator_restarts = estimator.restarts();
   result.iterations_mean = steps > 0 ? iterations_sum / steps : 0.0;
   if (!solve_ms.empty()) {
     result.solve_ms = SolveStats{percentile(solve_ms, 0.5), percentile(solve_ms, 0.99),
@@ -183,6 +184,7 @@ nlohmann::ordered_json to_json(const TrialResult& r) {
     for (const char* k : {"median", "p99", "max"}) j["solve_ms"][k] = nullptr;
   }
   j["solver_failures"] = r.solver_failures;
+  j["estimator_restarts"] = r.estimator_restarts;
   j["iterations_mean"] = r.iterations_mean;
   j["max_violation"] = json::object();
   j["max_violation"]["dynamics"] = r.max_violation_dynamics;

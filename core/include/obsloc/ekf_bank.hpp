@@ -20,6 +20,7 @@ class EkfBank final : public RelativeEstimator {
   const State& state() const override;
   const Covariance& covariance() const override;
   int hypotheses() const override { return started_ ? static_cast<int>(filters_.size()) : 1; }
+  long restarts() const override { return restarts_; }
 
   // Log-weights of the live hypotheses (max = 0), for tests and logs.
   const std::vector<double>& log_weights() const { return log_weights_; }
@@ -27,6 +28,8 @@ class EkfBank final : public RelativeEstimator {
  private:
   void start(double range, double dh);
   void prune_and_merge();
+  // Records the reported hypothesis' NIS; true when the window's median says restart.
+  bool inconsistent(double nis);
 
   EstimatorParams params_;
   EkfParams ekf_params_;
@@ -37,6 +40,10 @@ class EkfBank final : public RelativeEstimator {
   std::vector<RangeUpdate> updates_;  // each hypothesis' last range update
   std::size_t best_ = 0;
   long range_count_ = 0;
+  std::vector<double> nis_window_;  // ring of the last restart_window NIS values
+  std::size_t nis_next_ = 0;
+  std::vector<double> nis_scratch_;
+  long restarts_ = 0;
 };
 
 // The single-EKF estimator of the paper, behind the same interface.

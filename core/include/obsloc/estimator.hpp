@@ -18,6 +18,7 @@ class RelativeEstimator {
   virtual const State& state() const = 0;
   virtual const Covariance& covariance() const = 0;
   virtual int hypotheses() const = 0;  // live hypotheses (1 for a single EKF)
+  virtual long restarts() const { return 0; }  // times the estimator re-initialized itself
 };
 
 struct EstimatorParams {
@@ -27,6 +28,13 @@ struct EstimatorParams {
   double prune_log_ratio = -30.0;  // drop a hypothesis this far below the best (log weight)
   double nis_cap = 9.0;       // a single range's weight update is capped at this NIS
   double merge_distance = 0.3;     // m and rad: hypotheses this close are merged
+  // Bank restart on inconsistent innovations: when the median NIS of the reported
+  // hypothesis over the last `restart_window` ranges (gated ones included) exceeds
+  // `restart_median_nis`, the bank starts again on the current range circle, keeping that
+  // hypothesis among the new ones. A consistent filter's median NIS is 0.45 (chi-square, 1
+  // dof). 0: never.
+  double restart_median_nis = 0.0;
+  int restart_window = 200;
   // Fuse time-stamped measurements this many steps behind now (fusion_horizon.hpp); 0: on
   // arrival, as current.
   int fusion_lag_steps = 0;

@@ -42,6 +42,7 @@ class FusionHorizon {
   const State& state() const;
   const Covariance& covariance() const;
   int hypotheses() const { return filter_->hypotheses(); }
+  long restarts() const { return filter_->restarts(); }
 
   const RelativeEstimator& filter() const { return *filter_; }  // at the horizon
   std::int64_t horizon() const { return horizon_; }  // the last step the filter fused

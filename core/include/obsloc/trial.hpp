@@ -36,6 +36,7 @@ struct TrialResult {
   double max_abs_input = 0.0;   // m/s, largest commanded velocity component
   std::optional<SolveStats> solve_ms;  // NMPC only
   int solver_failures = 0;
+  long estimator_restarts = 0;  // the bank's restarts on inconsistent innovations
   double max_violation_dynamics = 0.0;
   double max_violation_d_safe = 0.0;
   double max_violation_position = 0.0;
