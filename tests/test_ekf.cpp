@@ -227,6 +227,31 @@ TEST(EkfBank, RestartsWhenTheInnovationsSayItIsLostAndConvergesAgain) {
   RecordProperty("recovered_off", recovered_off);
 }
 
+// A 3-s NLOS burst (every range 1 m too long) that the gate rejects does not restart the
+// bank: the gate already keeps those ranges out, and a bank restarted on a biased circle,
+// broad and ungated in effect, trades the right hypothesis for wrong ones (measured on the
+// severe NLOS campaign: 25 -> 13 of 30 NMPC trials when gated ranges counted).
+TEST(EkfBank, GatedRangesOfAnNlosBurstDoNotRestartIt) {
+  Config c = default_config();
+  c.estimator.restart_median_nis = 3.0;
+  c.ekf.gating = true;
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    Flight f(c, seed);
+    EkfBank bank(c.estimator, c.ekf);
+    long gated = 0;
+    for (int k = 0; k < 4000; ++k) {  // 20 s clean, 3 s NLOS, 17 s clean
+      const Measurements m = f.step(k);
+      const double bias = (k >= 2000 && k < 2300) ? 1.0 : 0.0;
+      bank.predict(m.velocities, c.trial.dt);
+      gated += bank.update_range(m.range + bias, m.height_j - m.height_i).gated ? 1 : 0;
+    }
+    EXPECT_GT(gated, 250) << "seed " << seed;  // the burst was gated
+    EXPECT_EQ(bank.restarts(), 0) << "seed " << seed;
+    const Eigen::Vector3d e = error_of(bank.state(), f.sim.relative_truth());
+    EXPECT_LT(e.head<2>().norm(), 0.5) << "seed " << seed;
+  }
+}
+
 // On consistent data the restart does not fire: 10 seeds of 60 s of the random baseline.
 TEST(EkfBank, DoesNotRestartOnConsistentData) {
   Config c = default_config();

@@ -53,8 +53,8 @@ estimator:
   nis_cap: 9.0         # bank: cap on one range's NIS in the weights (outlier tolerance)
   merge_distance: 0.3  # bank: merge hypotheses closer than this (m, rad)
   restart_median_nis: 0.0  # bank: start again on the current range circle when the median NIS
-                       #   of the last restart_window ranges is above this (consistent: 0.45;
-                       #   0 = never), keeping the hypothesis it reported
+                       #   of the last restart_window fused (not gated) ranges is above this
+                       #   (consistent: 0.45; 0 = never), keeping the hypothesis it reported
   restart_window: 200  # bank: ranges in that median (and at least between two restarts)
   fusion_lag: 0.0      # s: fuse time-stamped velocities and ranges this far behind now and
                        #   predict the estimate to now (exact for delays up to it; whole

@@ -84,7 +84,7 @@ RangeUpdate EkfBank::update_range(double range, double dh) {
       std::max_element(log_weights_.begin(), log_weights_.end()) - log_weights_.begin());
   // The best hypothesis' own update: its innovation, NIS and gate decision.
   const RangeUpdate reported = updates_[best_];
-  if (params_.restart_median_nis > 0.0 && (reported.used || reported.gated) &&
+  if (params_.restart_median_nis > 0.0 && reported.used &&
       inconsistent(reported.nis)) {
     // Start again on this range's circle; the hypothesis that was reported stays among the
     // new ones, at the same weight, in case the inconsistency passes (an NLOS burst).

@@ -29,7 +29,7 @@ struct EstimatorParams {
   double nis_cap = 9.0;       // a single range's weight update is capped at this NIS
   double merge_distance = 0.3;     // m and rad: hypotheses this close are merged
   // Bank restart on inconsistent innovations: when the median NIS of the reported
-  // hypothesis over the last `restart_window` ranges (gated ones included) exceeds
+  // hypothesis over its last `restart_window` fused ranges (not the gated ones) exceeds
   // `restart_median_nis`, the bank starts again on the current range circle, keeping that
   // hypothesis among the new ones. A consistent filter's median NIS is 0.45 (chi-square, 1
   // dof). 0: never.

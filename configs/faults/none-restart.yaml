@@ -1,0 +1,5 @@
+# No fault; the bank restarts itself on the current range circle when the median NIS of
+# its last 200 fused ranges is above 3 (a consistent filter's is 0.45).
+estimator:
+  restart_median_nis: 3.0
+  restart_window: 200
