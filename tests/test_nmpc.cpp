@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
 
 
 #include "obsloc/config.hpp"
@@ -54,7 +55,7 @@ TEST(NmpcCosts, AnalyticJacobiansMatchNumericDifferentiation) {
   for (int trial = 0; trial < 20; ++trial) {
     auto r = [&](double lo, double hi) { return rng.uniform(lo, hi); };
     // Positions p_k = [x, y]; the horizon's yaw psi is data the residuals read.
-    const double psi = r(-3, 3);
+    const Heading psi(r(-3, 3));
     std::vector<double> x{r(-3, 3), r(-3, 3)}, u{r(-2, 2), r(-2, 2), r(-2, 2), r(-2, 2)};
     std::vector<double> x1{r(-3, 3), r(-3, 3)}, u1{r(-2, 2), r(-2, 2), r(-2, 2), r(-2, 2)};
     expect_jacobians_match(DynamicsResidual(0.02, 1e4, &psi), {x, u, x1}, "8b");
@@ -80,9 +81,47 @@ TEST(NmpcCosts, AnalyticJacobiansMatchNumericDifferentiation) {
   }
 }
 
+// The stage block writes its parts' Jacobians in place: every entry of a requested block is
+// written (Ceres' buffers are not zeroed), and a block held constant (nullptr) changes nothing.
+TEST(NmpcCosts, StageCostWritesEveryJacobianEntry) {
+  const Heading psi(0.7);
+  const Eigen::Vector2d ref(1.0, 1.0), lo(-0.04, -0.04), hi(0.02, 0.02);
+  const double w = std::sqrt(2.0);
+  StageCost stage(std::make_unique<DynamicsResidual>(0.02, 1e4, &psi));
+  stage.add(std::make_unique<ObservabilityResidual>(0.021, 0.001, 1.0, &psi), StageCost::On::kStateInput);
+  stage.add(std::make_unique<TrackingResidual>(&ref, &w), StageCost::On::kNextState);
+  stage.add(std::make_unique<SafeDistanceResidual>(0.1, 1e4), StageCost::On::kNextState);
+  stage.add(std::make_unique<PositionBoundResidual>(&lo, &hi, 1e4), StageCost::On::kNextState);
+  const int m = stage.num_residuals();
+  const double x[2] = {0.4, -0.3}, u[4] = {1.0, 0.2, -0.3, 1.1}, x1[2] = {0.03, -0.05};
+  const double* params[3] = {x, u, x1};
+  const int sizes[3] = {2, 4, 2};
+  auto evaluate = [&](double fill, bool first_constant, std::vector<std::vector<double>>& jac,
+                      std::vector<double>& r) {
+    jac.clear();
+    for (int b = 0; b < 3; ++b) jac.emplace_back(static_cast<std::size_t>(m * sizes[b]), fill);
+    r.assign(static_cast<std::size_t>(m), fill);
+    double* jp[3] = {first_constant ? nullptr : jac[0].data(), jac[1].data(), jac[2].data()};
+    ASSERT_TRUE(stage.Evaluate(params, r.data(), jp));
+  };
+  std::vector<std::vector<double>> ref_jac, jac;
+  std::vector<double> ref_r, r;
+  evaluate(0.0, false, ref_jac, ref_r);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (bool first_constant : {false, true}) {
+    evaluate(nan, first_constant, jac, r);
+    EXPECT_EQ(r, ref_r);
+    for (int b = first_constant ? 1 : 0; b < 3; ++b) EXPECT_EQ(jac[b], ref_jac[b]) << "block " << b;
+    if (first_constant) {
+      EXPECT_TRUE(std::all_of(jac[0].begin(), jac[0].end(), [](double v) { return std::isnan(v); }));
+    }
+  }
+}
+
 TEST(NmpcCosts, ObservabilityResidualUsesTheAbsoluteValue) {
   const double psi = 0.3;
-  ObservabilityResidual r(0.021, 0.001, 1.0, &psi);
+  const Heading heading(psi);
+  ObservabilityResidual r(0.021, 0.001, 1.0, &heading);
   const State x(1.0, 0.5, psi);
   PlanarInput v(1.0, 0.2, -0.3, 1.1);
   const double fo = f_O(x, v);

@@ -156,7 +156,7 @@ void NmpcController::prepare(const ControllerInput& in) {
   if (in.covariance.topLeftCorner<2, 2>().trace() < params_.saturate_above_trace_P) {
     x_[0].head<2>() = in.estimate.head<2>();  // converged: no blind spot outside the box
   }
-  psi_ = x_[0][2];  // constant over the horizon (zero yaw rates)
+  psi_.set(x_[0][2]);  // constant over the horizon (zero yaw rates)
   // 8f: a plan from an x_0 outside the box cannot be inside it at once; the penalty would
   // then close a dynamics gap (8b) rather than fly back, and the pair would keep drifting
   // away (measured: 72 m). So stage k's bounds are the box widened to x_0 minus what robot

@@ -12,14 +12,14 @@ namespace obsloc {
 using RowMajor2x2 = Eigen::Matrix<double, 2, 2, Eigen::RowMajor>;
 using RowMajor2x4 = Eigen::Matrix<double, 2, 4, Eigen::RowMajor>;
 
-DynamicsResidual::DynamicsResidual(double dt, double weight, const double* psi)
+DynamicsResidual::DynamicsResidual(double dt, double weight, const Heading* psi)
     : dt_(dt), sqrt_w_(std::sqrt(weight)), psi_(psi) {}
 
 bool DynamicsResidual::Evaluate(double const* const* p, double* r, double** J) const {
   const Eigen::Map<const Eigen::Vector2d> pos(p[0]);
   const Eigen::Map<const Eigen::Vector4d> v(p[1]);
   const Eigen::Map<const Eigen::Vector2d> pos_next(p[2]);
-  const double c = std::cos(*psi_), s = std::sin(*psi_);
+  const double c = psi_->cos, s = psi_->sin;
   // Eq. 1 with zero yaw rates (psi constant).
   const Eigen::Vector2d f(c * v[2] - s * v[3] - v[0], s * v[2] + c * v[3] - v[1]);
   Eigen::Map<Eigen::Vector2d>{r} = sqrt_w_ * (pos_next - pos - f * dt_);
@@ -36,14 +36,14 @@ bool DynamicsResidual::Evaluate(double const* const* p, double* r, double** J) c
 }
 
 ObservabilityResidual::ObservabilityResidual(double a_O, double eps_O, double w_O,
-                                             const double* psi, int distance_power)
+                                             const Heading* psi, int distance_power)
     : a_O_(a_O), eps_O_(eps_O), sqrt_w_(std::sqrt(w_O)), psi_(psi), power_(distance_power) {}
 
 bool ObservabilityResidual::Evaluate(double const* const* p, double* r, double** J) const {
-  const State x(p[0][0], p[0][1], *psi_);
+  const Eigen::Map<const Eigen::Vector2d> x(p[0]);
   const PlanarInput v(p[1][0], p[1][1], p[1][2], p[1][3]);
   Eigen::Matrix<double, 1, 7> grad;
-  double f = f_O(x, v, J != nullptr ? &grad : nullptr);
+  double f = f_O(x[0], x[1], psi_->cos, psi_->sin, v, J != nullptr ? &grad : nullptr);
   if (power_ > 0) {
     // g = f / d^k, grad g = grad f / d^k - k f / d^(k+2) [x, y, 0, ...].
     const double d2 = std::max(x[0] * x[0] + x[1] * x[1], 1e-12);
@@ -135,36 +135,34 @@ void StageCost::add(std::unique_ptr<ceres::CostFunction> part, On on) {
 
 bool StageCost::Evaluate(double const* const* p, double* r, double** J) const {
   constexpr int kSizes[3] = {2, 4, 2};
-  const int rows = num_residuals();
-  if (J != nullptr) {
-    for (int b = 0; b < 3; ++b)
-      if (J[b] != nullptr) std::fill(J[b], J[b] + rows * kSizes[b], 0.0);
-  }
   // 8b: all three blocks, rows 0..1, written in place (row-major, the same layout).
   if (!dynamics_->Evaluate(p, r, J)) return false;
-  double buffer[2][2 * 4];  // a part's Jacobians: at most 2 rows x 4 columns per block
   for (const Part& part : parts_) {
     const int m = part.cost->num_residuals();
     const bool next = part.on == On::kNextState;
     const double* sub_params[2] = {next ? p[2] : p[0], p[1]};
-    // cppcheck-suppress legacyUninitvar ; the rows' addresses are taken, nothing is read
-    double* sub_jac[2] = {buffer[0], buffer[1]};
-    const int blocks[2] = {next ? 2 : 0, 1};
-    const int n_blocks = next ? 1 : 2;
-    double* jac_arg[2] = {nullptr, nullptr};
+    if (J == nullptr) {
+      if (!part.cost->Evaluate(sub_params, r + part.row, nullptr)) return false;
+      continue;
+    }
+    // A part's rows of a row-major block are contiguous in the stage's block with the same
+    // column count, so the part writes its Jacobians in place; the blocks it does not read
+    // get zero rows.
+    double* sub_jac[2] = {nullptr, nullptr};
     bool want = false;
-    for (int i = 0; i < n_blocks; ++i) {
-      if (J != nullptr && J[blocks[i]] != nullptr) {
-        jac_arg[i] = sub_jac[i];
+    for (int b = 0; b < 3; ++b) {
+      if (J[b] == nullptr) continue;
+      double* rows = J[b] + part.row * kSizes[b];
+      // The part's own index of block b: p_k, u_k (kStateInput) or p_{k+1} (kNextState).
+      const int i = next ? (b == 2 ? 0 : -1) : (b == 2 ? -1 : b);
+      if (i < 0) {
+        std::fill(rows, rows + m * kSizes[b], 0.0);
+      } else {
+        sub_jac[i] = rows;
         want = true;
       }
     }
-    if (!part.cost->Evaluate(sub_params, r + part.row, want ? jac_arg : nullptr)) return false;
-    for (int i = 0; i < n_blocks && want; ++i) {
-      if (jac_arg[i] == nullptr) continue;
-      const int cols = kSizes[blocks[i]];
-      std::copy(sub_jac[i], sub_jac[i] + m * cols, J[blocks[i]] + part.row * cols);
-    }
+    if (!part.cost->Evaluate(sub_params, r + part.row, want ? sub_jac : nullptr)) return false;
   }
   return true;
 }

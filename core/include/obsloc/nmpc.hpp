@@ -16,6 +16,7 @@
 #include <Eigen/Core>
 
 #include "obsloc/controller.hpp"
+#include "obsloc/nmpc_heading.hpp"
 #include "obsloc/nmpc_params.hpp"
 
 namespace ceres {
@@ -80,7 +81,7 @@ class NmpcController : public Controller {
   double control_dt_;
   std::unique_ptr<ceres::Problem> problem_;
   std::vector<Eigen::Vector3d> x_;       // x_0 .. x_N; [x, y] of each is a parameter block
-  double psi_ = 0.0;                     // the horizon's relative yaw (residual data)
+  Heading psi_;                          // the horizon's relative yaw (residual data)
   std::int64_t last_step_ = -1;          // the step of the current plan
   std::vector<Eigen::Vector4d> u_;       // u_0 .. u_{N-1} (parameter blocks)
   std::vector<Eigen::Vector4d> shifted_; // the warm start: the fallback plan

@@ -16,6 +16,10 @@ double f_O(const State& x, const PlanarInput& v);
 
 // f_O and its gradient with respect to z = [x, y, psi, v_i^x, v_i^y, v_j^x, v_j^y].
 double f_O(const State& x, const PlanarInput& v, Eigen::Matrix<double, 1, 7>* gradient);
+// The same with c = cos(psi), s = sin(psi) given (the NMPC's residuals: psi is fixed over
+// a solve, so its cosine and sine are computed once).
+double f_O(double px, double py, double c, double s, const PlanarInput& v,
+           Eigen::Matrix<double, 1, 7>* gradient);
 
 // x as jets of its own scalar type with unit derivatives along each coordinate.
 template <typename T>
