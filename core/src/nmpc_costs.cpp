@@ -111,6 +111,14 @@ SafeDistanceResidual::SafeDistanceResidual(double d_safe, double weight)
     : d_safe_(d_safe), sqrt_w_(std::sqrt(weight)) {}
 
 bool SafeDistanceResidual::Evaluate(double const* const* p, double* r, double** J) const {
+  // Far outside the circle (nearly always) the penalty is zero without std::hypot: x^2 + y^2
+  // is within a few ulps of d^2, far less than the 1e-4 margin, so no point inside is skipped.
+  const double d2 = p[0][0] * p[0][0] + p[0][1] * p[0][1];
+  if (d2 > 1.0001 * d_safe_ * d_safe_) {
+    r[0] = 0.0;
+    if (J != nullptr && J[0] != nullptr) J[0][0] = J[0][1] = 0.0;
+    return true;
+  }
   const double d = std::hypot(p[0][0], p[0][1]);
   const bool active = d < d_safe_;
   r[0] = active ? sqrt_w_ * (d_safe_ - d) : 0.0;
