@@ -27,7 +27,7 @@ while [ $# -gt 0 ]; do
 done
 if [ ${#configs[@]} -eq 0 ]; then
   configs=(none)
-  for f in none-restart dropout-20 dropout-50 nlos-short-nogate nlos-short nlos-long-nogate nlos-long nlos-long-restart rate-50hz rate-10hz range-delay-50ms \
+  for f in none-restart dropout-20 dropout-50 nlos-short-nogate nlos-short nlos-short-restart nlos-long-nogate nlos-long nlos-long-restart rate-50hz rate-10hz range-delay-50ms \
            range-delay-200ms range-delay-50ms-fused range-delay-200ms-fused odometry-delay-50ms \
            odometry-delay-200ms odometry-delay-50ms-fused \
            odometry-delay-50ms-fused-restart odometry-delay-200ms-fused velocity-bias-0.05 \
@@ -65,7 +65,7 @@ def row(dir_name, controller, results):
     t = f"{sum(slowest) / len(slowest):.2f} / {max(slowest):.1f}" if slowest else "-"
     return f"{len(conv)}/{n} | {t} | {pos:.3f} ({median:.3f}) | {yaw:.3f}"
 
-FAULTS = [("dropout", "range dropouts"), ("nlos", "NLOS bursts"), ("rate", "range rate"),
+FAULTS = [("none", "none"), ("dropout", "range dropouts"), ("nlos", "NLOS bursts"), ("rate", "range rate"),
           ("range-delay", "range delay"), ("odometry-delay", "odometry delay"),
           ("velocity-bias", "velocity bias")]
 

@@ -11,3 +11,4 @@ ekf:
 estimator:
   restart_median_nis: 3.0
   restart_window: 200
+  restart_gated_run: 400

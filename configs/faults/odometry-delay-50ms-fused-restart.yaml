@@ -8,3 +8,4 @@ estimator:
   fusion_lag: 0.05
   restart_median_nis: 3.0
   restart_window: 200
+  restart_gated_run: 400

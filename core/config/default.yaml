@@ -56,6 +56,8 @@ estimator:
                        #   of the last restart_window fused (not gated) ranges is above this
                        #   (consistent: 0.45; 0 = never), keeping the hypothesis it reported
   restart_window: 200  # bank: ranges in that median (and at least between two restarts)
+  restart_gated_run: 400  # bank (restart on): also restart after this many ranges in a row
+                       #   rejected by the gate (its lock-out); longer than an NLOS burst
   fusion_lag: 0.0      # s: fuse time-stamped velocities and ranges this far behind now and
                        #   predict the estimate to now (exact for delays up to it; whole
                        #   steps of trial.dt); 0: fuse on arrival as current

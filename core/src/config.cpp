@@ -287,6 +287,7 @@ Config read_config(const Reader& r) {
   c.estimator.merge_distance = r.number("estimator.merge_distance", 0.0, 100.0);
   c.estimator.restart_median_nis = r.number("estimator.restart_median_nis", 0.0, 1e6);
   c.estimator.restart_window = r.integer("estimator.restart_window", 1, 1000000);
+  c.estimator.restart_gated_run = r.integer("estimator.restart_gated_run", 1, 1000000);
   c.estimator.fusion_lag_steps = whole_steps(r, "estimator.fusion_lag", c.trial.dt, 10.0);
 
   c.random.v_max = r.number("random.v_max", 0.0, 100.0);

@@ -84,8 +84,9 @@ RangeUpdate EkfBank::update_range(double range, double dh) {
       std::max_element(log_weights_.begin(), log_weights_.end()) - log_weights_.begin());
   // The best hypothesis' own update: its innovation, NIS and gate decision.
   const RangeUpdate reported = updates_[best_];
-  if (params_.restart_median_nis > 0.0 && reported.used &&
-      inconsistent(reported.nis)) {
+  gated_run_ = reported.gated ? gated_run_ + 1 : 0;
+  if (params_.restart_median_nis > 0.0 &&
+      ((reported.used && inconsistent(reported.nis)) || gated_run_ >= params_.restart_gated_run)) {
     // Start again on this range's circle; the hypothesis that was reported stays among the
     // new ones, at the same weight, in case the inconsistency passes (an NLOS burst).
     const RelativeEkf kept = filters_[best_];
@@ -98,6 +99,7 @@ RangeUpdate EkfBank::update_range(double range, double dh) {
     best_ = filters_.size() - 1;
     nis_window_.clear();
     nis_next_ = 0;
+    gated_run_ = 0;
     ++restarts_;
   }
   return reported;

@@ -43,6 +43,7 @@ class EkfBank final : public RelativeEstimator {
   std::vector<double> nis_window_;  // ring of the last restart_window NIS values
   std::size_t nis_next_ = 0;
   std::vector<double> nis_scratch_;
+  int gated_run_ = 0;  // ranges in a row the reported hypothesis' gate rejected
   long restarts_ = 0;
 };
 

@@ -32,9 +32,12 @@ struct EstimatorParams {
   // hypothesis over its last `restart_window` fused ranges (not the gated ones) exceeds
   // `restart_median_nis`, the bank starts again on the current range circle, keeping that
   // hypothesis among the new ones. A consistent filter's median NIS is 0.45 (chi-square, 1
-  // dof). 0: never.
+  // dof). It also restarts after `restart_gated_run` ranges in a row that the gate rejected
+  // (the gate's lock-out: once the estimate is off, every range looks like an outlier);
+  // make that longer than the NLOS bursts the gate is there for. 0: never.
   double restart_median_nis = 0.0;
   int restart_window = 200;
+  int restart_gated_run = 400;
   // Fuse time-stamped measurements this many steps behind now (fusion_horizon.hpp); 0: on
   // arrival, as current.
   int fusion_lag_steps = 0;
