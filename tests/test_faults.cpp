@@ -329,7 +329,8 @@ std::string read_text(const std::string& path) {
   return s;
 }
 
-// The shipped moderate fault configs (and none, for reference): over six fixed seeds of the
+// The shipped moderate fault configs (and none, for reference; and the severe delays on a
+// fusion horizon as long as the delay): over six fixed seeds of the
 // random baseline (the cheaper controller, same estimator), at least five converge on every
 // axis and the pooled position RMSE over the last 5 s stays below 0.4 m (the fault-free
 // campaign's is about 0.1 m; the convergence threshold 0.5 m). The severe NLOS config without
@@ -362,7 +363,9 @@ TEST_P(ModerateFault, EstimatorStillConverges) {
 INSTANTIATE_TEST_SUITE_P(Faults, ModerateFault,
                          ::testing::Values("", "dropout-20.yaml", "nlos-short.yaml", "rate-10hz.yaml",
                                            "range-delay-50ms.yaml", "odometry-delay-50ms.yaml",
-                                           "velocity-bias-0.05.yaml"));
+                                           "velocity-bias-0.05.yaml", "nlos-short-restart.yaml",
+                                           "range-delay-200ms-fused.yaml",
+                                           "odometry-delay-200ms-fused.yaml"));
 
 }  // namespace
 }  // namespace obsloc
