@@ -10,6 +10,7 @@ add_library(obsloc_core STATIC
   src/campaign.cpp
   src/config.cpp
   src/controller_factory.cpp
+  src/bias_ekf.cpp
   src/ekf.cpp
   src/fusion_horizon.cpp
   src/ekf_bank.cpp

@@ -42,6 +42,12 @@ ekf:
   range_std: 0.1       # m, R = range_std^2
   gating: false        # Mahalanobis gate on ranges (off in the paper)
   gate_chi2: 10.83     # NIS threshold: chi-square(1) at 99.9 %
+  bias_states: false   # add the odometry biases' effect on the relative motion, [b_x, b_y,
+                       #   b_psi] in i's frame, as states (core/include/obsloc/bias_ekf.hpp)
+  bias_velocity_std: 0.1        # m/s, their prior std (velocity part)
+  bias_yaw_rate_std: 0.01       # rad/s (yaw-rate part)
+  bias_velocity_walk_std: 0.01  # m/s per sqrt(s): random walk, how fast they may drift
+  bias_yaw_rate_walk_std: 0.001 # rad/s per sqrt(s)
 
 estimator:
   kind: bank           # bank: a Gaussian-sum bank of the EKF above, against the mirror

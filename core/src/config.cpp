@@ -278,6 +278,11 @@ Config read_config(const Reader& r) {
   c.ekf.range_std = r.positive("ekf.range_std", 10.0);
   c.ekf.gating = r.boolean("ekf.gating");
   c.ekf.gate_chi2 = r.positive("ekf.gate_chi2", 1e6);
+  c.ekf.bias_states = r.boolean("ekf.bias_states");
+  c.ekf.bias_velocity_std = r.positive("ekf.bias_velocity_std", 10.0);
+  c.ekf.bias_yaw_rate_std = r.positive("ekf.bias_yaw_rate_std", 10.0);
+  c.ekf.bias_velocity_walk_std = r.number("ekf.bias_velocity_walk_std", 0.0, 10.0);
+  c.ekf.bias_yaw_rate_walk_std = r.number("ekf.bias_yaw_rate_walk_std", 0.0, 10.0);
 
   c.estimator.kind = r.choice("estimator.kind", {"bank", "single"});
   c.estimator.bearings = r.integer("estimator.bearings", 1, 64);

@@ -11,12 +11,19 @@ namespace obsloc {
 
 std::unique_ptr<RelativeEstimator> make_estimator(const EstimatorParams& estimator,
                                                   const EkfParams& ekf) {
-  if (estimator.kind == "single") return std::make_unique<SingleEkf>(ekf);
-  if (estimator.kind == "bank") return std::make_unique<EkfBank>(estimator, ekf);
+  if (estimator.kind == "single") {
+    if (ekf.bias_states) return std::make_unique<SingleFilter<BiasAugmentedEkf>>(ekf);
+    return std::make_unique<SingleEkf>(ekf);
+  }
+  if (estimator.kind == "bank") {
+    if (ekf.bias_states) return std::make_unique<BiasEkfBank>(estimator, ekf);
+    return std::make_unique<EkfBank>(estimator, ekf);
+  }
   throw std::invalid_argument("unknown estimator kind '" + estimator.kind + "'");
 }
 
-EkfBank::EkfBank(const EstimatorParams& params, const EkfParams& ekf)
+template <class Filter>
+FilterBank<Filter>::FilterBank(const EstimatorParams& params, const EkfParams& ekf)
     : params_(params), ekf_params_(ekf), prior_(ekf) {
   const auto n = static_cast<std::size_t>(params.bearings * params.yaws);
   filters_.reserve(n + 1);
@@ -27,7 +34,8 @@ EkfBank::EkfBank(const EstimatorParams& params, const EkfParams& ekf)
   }
 }
 
-void EkfBank::start(double range, double dh) {
+template <class Filter>
+void FilterBank<Filter>::start(double range, double dh) {
   const double r = std::sqrt(std::max(0.0, range * range - dh * dh));
   const double bearing_std = kPi / params_.bearings;  // half the spacing
   const double yaw_std = kPi / params_.yaws;
@@ -45,7 +53,7 @@ void EkfBank::start(double range, double dh) {
       Covariance P0 = Covariance::Zero();
       P0.topLeftCorner<2, 2>() = Pp;
       P0(2, 2) = yaw_std * yaw_std;
-      RelativeEkf f(ekf_params_);
+      Filter f(ekf_params_);
       f.reset(x0, P0);
       filters_.push_back(f);
       log_weights_.push_back(0.0);
@@ -54,7 +62,8 @@ void EkfBank::start(double range, double dh) {
   started_ = true;
 }
 
-void EkfBank::predict(const Input& u, double dt) {
+template <class Filter>
+void FilterBank<Filter>::predict(const Input& u, double dt) {
   if (!started_) {
     prior_.predict(u, dt);
     return;
@@ -62,7 +71,8 @@ void EkfBank::predict(const Input& u, double dt) {
   for (auto& f : filters_) f.predict(u, dt);
 }
 
-RangeUpdate EkfBank::update_range(double range, double dh) {
+template <class Filter>
+RangeUpdate FilterBank<Filter>::update_range(double range, double dh) {
   if (!started_) start(range, dh);
   double max_lw = -1e300;
   updates_.resize(filters_.size());
@@ -89,7 +99,7 @@ RangeUpdate EkfBank::update_range(double range, double dh) {
       ((reported.used && inconsistent(reported.nis)) || gated_run_ >= params_.restart_gated_run)) {
     // Start again on this range's circle; the hypothesis that was reported stays among the
     // new ones, at the same weight, in case the inconsistency passes (an NLOS burst).
-    const RelativeEkf kept = filters_[best_];
+    const Filter kept = filters_[best_];
     filters_.clear();
     log_weights_.clear();
     start(range, dh);
@@ -105,7 +115,8 @@ RangeUpdate EkfBank::update_range(double range, double dh) {
   return reported;
 }
 
-bool EkfBank::inconsistent(double nis) {
+template <class Filter>
+bool FilterBank<Filter>::inconsistent(double nis) {
   const auto window = static_cast<std::size_t>(params_.restart_window);
   if (nis_window_.size() < window) {
     nis_window_.push_back(nis);
@@ -120,7 +131,8 @@ bool EkfBank::inconsistent(double nis) {
   return *mid > params_.restart_median_nis;
 }
 
-void EkfBank::prune_and_merge() {
+template <class Filter>
+void FilterBank<Filter>::prune_and_merge() {
   std::size_t keep = 0;
   for (std::size_t m = 0; m < filters_.size(); ++m) {
     bool drop = log_weights_[m] < params_.prune_log_ratio;
@@ -150,10 +162,15 @@ void EkfBank::prune_and_merge() {
   updates_.resize(keep);
 }
 
-const State& EkfBank::state() const { return started_ ? filters_[best_].state() : prior_.state(); }
+template <class Filter>
+const State& FilterBank<Filter>::state() const { return started_ ? filters_[best_].state() : prior_.state(); }
 
-const Covariance& EkfBank::covariance() const {
+template <class Filter>
+const Covariance& FilterBank<Filter>::covariance() const {
   return started_ ? filters_[best_].covariance() : prior_.covariance();
 }
+
+template class FilterBank<RelativeEkf>;
+template class FilterBank<BiasAugmentedEkf>;
 
 }  // namespace obsloc

@@ -159,7 +159,7 @@ def test_live_lockstep_reproduces_sim(tmp_path):
     run("sim", "--controller", "random", "--seed", 4, "--duration", 5, "--log",
         tmp_path / "sim.lcm", cwd=tmp_path)
     p = in_netns(f"""
-        {OBSLOC} live --duration 5 --speed 50 --lockstep --range-wait-ms 50 \\
+        {OBSLOC} live --duration 5 --speed 10 --lockstep --range-wait-ms 50 \\
             --controller random --seed 4 --log live.lcm
         """, tmp_path)
     assert p.returncode == 0, p.stderr
@@ -168,7 +168,9 @@ def test_live_lockstep_reproduces_sim(tmp_path):
     assert nodes["sim"]["steps_with_old_command"] == 0
     ref = {m.utime: m for m in read_log(tmp_path / "sim.lcm")["RELATIVE_ESTIMATE"]}
     live = read_log(tmp_path / "live.lcm")["RELATIVE_ESTIMATE"]
-    assert len(live) >= 0.95 * len(ref)  # lcm-logger may lose a few under load
+    # lcm-logger may lose a few under load (at --speed 50 on a busy machine it lost 18 %:
+    # its UDP receive buffer overflows at 40k messages/s; 10x real time is 8k/s).
+    assert len(live) >= 0.95 * len(ref)
     for m in live:
         r = ref[m.utime]
         assert (m.x, m.y, m.psi, m.hypotheses) == (r.x, r.y, r.psi, r.hypotheses), m.utime

@@ -16,6 +16,12 @@ struct EkfParams {
   double range_std = 0.1;                    // m (std)
   bool gating = false;                       // Mahalanobis gate on ranges
   double gate_chi2 = 10.83;                  // NIS threshold (chi-square, 1 dof)
+  // Odometry-bias states (bias_ekf.hpp): off = the paper's three-state filter.
+  bool bias_states = false;
+  double bias_velocity_std = 0.1;        // m/s, prior std of the relative velocity bias
+  double bias_yaw_rate_std = 0.01;       // rad/s, prior std of the relative yaw-rate bias
+  double bias_velocity_walk_std = 0.01;  // m/s per sqrt(s): how fast it may drift
+  double bias_yaw_rate_walk_std = 0.001; // rad/s per sqrt(s)
 };
 
 // Outcome of one range update.

@@ -1,19 +1,22 @@
 // A bank of relative EKFs (a Gaussian-sum filter) against the discrete ambiguities of
 // range-only localization: at the first range the bank starts one EKF per (bearing, yaw)
 // hypothesis on the range circle, weights each by its range likelihood, prunes the unlikely
-// and merges the coincident, and reports the most likely one.
+// and merges the coincident, and reports the most likely one. The filter of a hypothesis is
+// the paper's RelativeEkf, or BiasAugmentedEkf with odometry-bias states (ekf.bias_states).
 #pragma once
 
 #include <vector>
 
+#include "obsloc/bias_ekf.hpp"
 #include "obsloc/ekf.hpp"
 #include "obsloc/estimator.hpp"
 
 namespace obsloc {
 
-class EkfBank final : public RelativeEstimator {
+template <class Filter>
+class FilterBank final : public RelativeEstimator {
  public:
-  EkfBank(const EstimatorParams& params, const EkfParams& ekf);
+  FilterBank(const EstimatorParams& params, const EkfParams& ekf);
 
   void predict(const Input& u_measured, double dt) override;
   RangeUpdate update_range(double range, double dh) override;
@@ -33,9 +36,9 @@ class EkfBank final : public RelativeEstimator {
 
   EstimatorParams params_;
   EkfParams ekf_params_;
-  RelativeEkf prior_;  // before the first range: the configured initial estimate
+  Filter prior_;  // before the first range: the configured initial estimate
   bool started_ = false;
-  std::vector<RelativeEkf> filters_;
+  std::vector<Filter> filters_;
   std::vector<double> log_weights_;
   std::vector<RangeUpdate> updates_;  // each hypothesis' last range update
   std::size_t best_ = 0;
@@ -47,10 +50,14 @@ class EkfBank final : public RelativeEstimator {
   long restarts_ = 0;
 };
 
+using EkfBank = FilterBank<RelativeEkf>;
+using BiasEkfBank = FilterBank<BiasAugmentedEkf>;
+
 // The single-EKF estimator of the paper, behind the same interface.
-class SingleEkf final : public RelativeEstimator {
+template <class Filter>
+class SingleFilter final : public RelativeEstimator {
  public:
-  explicit SingleEkf(const EkfParams& ekf) : ekf_(ekf) {}
+  explicit SingleFilter(const EkfParams& ekf) : ekf_(ekf) {}
   void predict(const Input& u, double dt) override { ekf_.predict(u, dt); }
   RangeUpdate update_range(double range, double dh) override { return ekf_.update_range(range, dh); }
   const State& state() const override { return ekf_.state(); }
@@ -58,7 +65,9 @@ class SingleEkf final : public RelativeEstimator {
   int hypotheses() const override { return 1; }
 
  private:
-  RelativeEkf ekf_;
+  Filter ekf_;
 };
+
+using SingleEkf = SingleFilter<RelativeEkf>;
 
 }  // namespace obsloc

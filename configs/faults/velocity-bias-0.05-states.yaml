@@ -1,0 +1,8 @@
+# With odometry-bias states in the EKF (ekf.bias_states; core/include/obsloc/bias_ekf.hpp).
+# Constant odometry biases: 0.05 m/s per axis (opposite on the two robots) and
+# 0.005 rad/s on robot j's yaw rate.
+faults:
+  velocity_bias_i: [0.05, -0.05, 0.0]
+  velocity_bias_j: [-0.05, 0.05, 0.005]
+ekf:
+  bias_states: true

@@ -1,0 +1,78 @@
+// The bias-augmented relative EKF: eq. 3-4 on [x, b].
+#include "obsloc/bias_ekf.hpp"
+
+#include "obsloc/angles.hpp"
+#include "obsloc/relative_model.hpp"
+
+namespace obsloc {
+
+BiasAugmentedEkf::BiasAugmentedEkf(const EkfParams& params) : params_(params) {
+  const double qv = params.velocity_std * params.velocity_std;
+  const double qr = params.yaw_rate_std * params.yaw_rate_std;
+  // cppcheck-suppress useInitializationList ; once per filter, needs qv and qr first
+  Q_ = Eigen::Matrix<double, 6, 1>(qv, qv, qr, qv, qv, qr).asDiagonal();
+  const double wv = params.bias_velocity_walk_std * params.bias_velocity_walk_std;
+  const double wr = params.bias_yaw_rate_walk_std * params.bias_yaw_rate_walk_std;
+  Qb_ = Eigen::Vector3d(wv, wv, wr);
+  const double pv = params.bias_velocity_std * params.bias_velocity_std;
+  const double pr = params.bias_yaw_rate_std * params.bias_yaw_rate_std;
+  Pb0_ = Eigen::Vector3d(pv, pv, pr);
+  R_ = params.range_std * params.range_std;
+  reset(params.initial_state, params.P0_diag.asDiagonal());
+}
+
+void BiasAugmentedEkf::reset(const State& x, const Covariance& P) {
+  x_ = x;
+  x_[2] = wrap_angle(x_[2]);
+  b_.setZero();
+  P_.setZero();
+  P_.topLeftCorner<3, 3>() = P;
+  P_.bottomRightCorner<3, 3>() = Pb0_.asDiagonal();
+  cache_pose_covariance();
+}
+
+void BiasAugmentedEkf::predict(const Input& u, double dt) {
+  // A = [[I + df/dx dt, I dt], [0, I]], B = [df/du dt; 0].
+  Matrix6 A = Matrix6::Identity();
+  A.topLeftCorner<3, 3>() = prediction_jacobian_state(x_, u, dt);
+  A.topRightCorner<3, 3>() = Eigen::Matrix3d::Identity() * dt;
+  const Eigen::Matrix<double, 3, 6> B = prediction_jacobian_input(x_, u, dt);
+  x_ = predict_state(x_, u, dt) + b_ * dt;
+  x_[2] = wrap_angle(x_[2]);
+  P_ = (A * P_ * A.transpose()).eval();
+  P_.topLeftCorner<3, 3>() += B * Q_ * B.transpose();
+  P_.diagonal().tail<3>() += Qb_ * dt;
+  P_ = (0.5 * (P_ + P_.transpose())).eval();  // eval: no aliasing
+  cache_pose_covariance();
+}
+
+RangeUpdate BiasAugmentedEkf::update_range(double range, double dh) {
+  RangeUpdate out;
+  const Eigen::RowVector3d H3 = range_jacobian(x_, dh);
+  if (H3.isZero()) return out;  // co-located estimate: the range carries no direction
+  Eigen::Matrix<double, 1, 6> H = Eigen::Matrix<double, 1, 6>::Zero();
+  H.head<3>() = H3;
+  const double predicted = range_model(x_, dh);
+  out.innovation = range - predicted;
+  const double S = (H * P_ * H.transpose())(0, 0) + R_;
+  out.innovation_variance = S;
+  out.nis = out.innovation * out.innovation / S;
+  if (params_.gating && out.nis > params_.gate_chi2) {
+    out.gated = true;
+    return out;
+  }
+  const Vector6 K = P_ * H.transpose() / S;
+  x_ += K.head<3>() * out.innovation;
+  x_[2] = wrap_angle(x_[2]);
+  b_ += K.tail<3>() * out.innovation;
+  const Matrix6 IKH = Matrix6::Identity() - K * H;
+  P_ = IKH * P_ * IKH.transpose() + R_ * K * K.transpose();
+  P_ = (0.5 * (P_ + P_.transpose())).eval();  // eval: no aliasing
+  cache_pose_covariance();
+  out.used = true;
+  return out;
+}
+
+void BiasAugmentedEkf::cache_pose_covariance() { P_pose_ = P_.topLeftCorner<3, 3>(); }
+
+}  // namespace obsloc
