@@ -38,20 +38,23 @@ void BM_EkfStep(benchmark::State& state) {
 BENCHMARK(BM_EkfStep);
 
 // One step of the 64-hypothesis bank, right after its start (the most hypotheses).
-void BM_EkfBankStep(benchmark::State& state) {
+template <class Bank>
+void BM_BankStep(benchmark::State& state) {
   const auto& c = config();
   obsloc::Simulator sim(c.sim, 1);
   const obsloc::Measurements m = sim.step(obsloc::to_input(obsloc::PlanarInput(1, 0.5, -0.5, 1)));
   for (auto _ : state) {
     state.PauseTiming();
-    obsloc::EkfBank bank(c.estimator, c.ekf);
+    Bank bank(c.estimator, c.ekf);
     bank.update_range(m.range, 0.0);
     state.ResumeTiming();
     bank.predict(m.velocities, c.trial.dt);
     benchmark::DoNotOptimize(bank.update_range(m.range, 0.0));
   }
 }
-BENCHMARK(BM_EkfBankStep);
+BENCHMARK_TEMPLATE(BM_BankStep, obsloc::EkfBank);
+// The same with odometry-bias states in every filter (ekf.bias_states).
+BENCHMARK_TEMPLATE(BM_BankStep, obsloc::BiasEkfBank);
 
 // One warm-started NMPC control step (shift, roll-out, one Ceres iteration) at horizon N.
 void BM_NmpcStep(benchmark::State& state) {
