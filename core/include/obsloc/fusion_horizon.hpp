@@ -8,6 +8,9 @@
 // later. A measurement that arrives after the horizon has passed its step is late: a late
 // range is dropped, a step whose velocities are late was fused on the command; both counted.
 // With lag 0 every measurement is fused on arrival, as current (the estimator as before).
+// The prediction to now uses the three-state model: with ekf.bias_states the filter's bias
+// estimate is not carried over the last lag steps (at most bias x lag, 0.1 m for 0.5 m/s
+// over 0.2 s).
 #pragma once
 
 #include <cstdint>
