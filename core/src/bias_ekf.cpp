@@ -2,6 +2,7 @@
 #include "obsloc/bias_ekf.hpp"
 
 #include "obsloc/angles.hpp"
+#include "obsloc/range_update.hpp"
 #include "obsloc/relative_model.hpp"
 
 namespace obsloc {
@@ -47,27 +48,16 @@ void BiasAugmentedEkf::predict(const Input& u, double dt) {
 }
 
 RangeUpdate BiasAugmentedEkf::update_range(double range, double dh) {
-  RangeUpdate out;
   const Eigen::RowVector3d H3 = range_jacobian(x_, dh);
-  if (H3.isZero()) return out;  // co-located estimate: the range carries no direction
+  if (H3.isZero()) return RangeUpdate{};  // co-located estimate: the range carries no direction
   Eigen::Matrix<double, 1, 6> H = Eigen::Matrix<double, 1, 6>::Zero();
-  H.head<3>() = H3;
-  const double predicted = range_model(x_, dh);
-  out.innovation = range - predicted;
-  const double S = (H * P_ * H.transpose())(0, 0) + R_;
-  out.innovation_variance = S;
-  out.nis = out.innovation * out.innovation / S;
-  if (params_.gating && out.nis > params_.gate_chi2) {
-    out.gated = true;
-    return out;
-  }
-  const Vector6 K = P_ * H.transpose() / S;
+  H.head<3>() = H3;  // the range does not see b
+  RangeUpdate out = range_innovation<6>(H, P_, range, range_model(x_, dh), R_, params_);
+  if (out.gated) return out;
+  const Vector6 K = joseph_update<6>(H, out.innovation_variance, R_, P_);
   x_ += K.head<3>() * out.innovation;
   x_[2] = wrap_angle(x_[2]);
   b_ += K.tail<3>() * out.innovation;
-  const Matrix6 IKH = Matrix6::Identity() - K * H;
-  P_ = IKH * P_ * IKH.transpose() + R_ * K * K.transpose();
-  P_ = (0.5 * (P_ + P_.transpose())).eval();  // eval: no aliasing
   cache_pose_covariance();
   out.used = true;
   return out;

@@ -2,6 +2,7 @@
 #include "obsloc/ekf.hpp"
 
 #include "obsloc/angles.hpp"
+#include "obsloc/range_update.hpp"
 #include "obsloc/relative_model.hpp"
 
 namespace obsloc {
@@ -31,25 +32,13 @@ void RelativeEkf::predict(const Input& u, double dt) {
 }
 
 RangeUpdate RelativeEkf::update_range(double range, double dh) {
-  RangeUpdate out;
   const Eigen::RowVector3d H = range_jacobian(x_, dh);
-  if (H.isZero()) return out;  // co-located estimate: the range carries no direction
-  const double predicted = range_model(x_, dh);
-  out.innovation = range - predicted;
-  const double S = (H * P_ * H.transpose())(0, 0) + R_;
-  out.innovation_variance = S;
-  out.nis = out.innovation * out.innovation / S;
-  if (params_.gating && out.nis > params_.gate_chi2) {
-    out.gated = true;
-    return out;
-  }
-  const Eigen::Vector3d K = P_ * H.transpose() / S;
+  if (H.isZero()) return RangeUpdate{};  // co-located estimate: the range carries no direction
+  RangeUpdate out = range_innovation<3>(H, P_, range, range_model(x_, dh), R_, params_);
+  if (out.gated) return out;
+  const Eigen::Vector3d K = joseph_update<3>(H, out.innovation_variance, R_, P_);
   x_ += K * out.innovation;
   x_[2] = wrap_angle(x_[2]);
-  // Joseph form keeps P symmetric positive definite under round-off.
-  const Eigen::Matrix3d IKH = Eigen::Matrix3d::Identity() - K * H;
-  P_ = IKH * P_ * IKH.transpose() + R_ * K * K.transpose();
-  P_ = (0.5 * (P_ + P_.transpose())).eval();  // eval: no aliasing
   out.used = true;
   return out;
 }
