@@ -18,6 +18,20 @@ namespace {
 
 Config config_of(const std::string& yaml) { return load_config_text(yaml, "bias.yaml").config; }
 
+// The random baseline's exciting motion over one trial's sensors.
+struct RandomFlight {
+  Simulator sim;
+  RandomController controller;
+  RandomFlight(const Config& c, std::uint64_t seed)
+      : sim(c.sim, seed), controller(c.random, c.trial.dt, seed) {}
+  Measurements step(int k) {
+    ControllerStatus status;
+    ControllerInput in;
+    in.step = k;
+    return sim.step(controller.command(in, status));
+  }
+};
+
 TEST(BiasEkf, WithoutBiasUncertaintyItIsThePaperFilter) {
   const Config c = load_config(std::nullopt).config;
   EkfParams p = c.ekf;
@@ -25,17 +39,13 @@ TEST(BiasEkf, WithoutBiasUncertaintyItIsThePaperFilter) {
   p.bias_velocity_walk_std = p.bias_yaw_rate_walk_std = 0.0;
   RelativeEkf plain(p);
   BiasAugmentedEkf augmented(p);
-  Simulator sim(c.sim, 7);
-  RandomController controller(c.random, c.trial.dt, 7);
-  const State x0 = sim.relative_truth() + State(0.5, -0.5, 0.1);
+  RandomFlight flight(c, 7);
+  const State x0 = flight.sim.relative_truth() + State(0.5, -0.5, 0.1);
   const Covariance P0 = Eigen::Vector3d(1.0, 1.0, 0.05).asDiagonal();
   plain.reset(x0, P0);
   augmented.reset(x0, P0);
   for (int k = 0; k < 3000; ++k) {
-    ControllerStatus status;
-    ControllerInput in;
-    in.step = k;
-    const Measurements m = sim.step(controller.command(in, status));
+    const Measurements m = flight.step(k);
     plain.predict(m.velocities, c.trial.dt);
     augmented.predict(m.velocities, c.trial.dt);
     const RangeUpdate a = plain.update_range(m.range, 0.0), b = augmented.update_range(m.range, 0.0);
@@ -54,8 +64,8 @@ TEST(BiasEkf, EstimatesWhatTheOdometryBiasesAddToTheRelativeMotion) {
   const Config c = config_of(
       "faults:\n  velocity_bias_i: [0.2, -0.2, 0.0]\n  velocity_bias_j: [-0.2, 0.2, 0.02]\n");
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
-    Simulator sim(c.sim, seed);
-    RandomController controller(c.random, c.trial.dt, seed);
+    RandomFlight flight(c, seed);
+    const Simulator& sim = flight.sim;
     RelativeEkf plain(c.ekf);
     BiasAugmentedEkf augmented(c.ekf);
     const Covariance P0 = Eigen::Vector3d(0.01, 0.01, 0.001).asDiagonal();
@@ -63,10 +73,7 @@ TEST(BiasEkf, EstimatesWhatTheOdometryBiasesAddToTheRelativeMotion) {
     augmented.reset(sim.relative_truth(), P0);
     double sq_plain = 0.0, sq_augmented = 0.0;
     for (int k = 0; k < 6000; ++k) {
-      ControllerStatus status;
-      ControllerInput in;
-      in.step = k;
-      const Measurements m = sim.step(controller.command(in, status));
+      const Measurements m = flight.step(k);
       plain.predict(m.velocities, c.trial.dt);
       augmented.predict(m.velocities, c.trial.dt);
       plain.update_range(m.range, 0.0);

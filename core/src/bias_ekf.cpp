@@ -7,18 +7,19 @@
 
 namespace obsloc {
 
-BiasAugmentedEkf::BiasAugmentedEkf(const EkfParams& params) : params_(params) {
-  const double qv = params.velocity_std * params.velocity_std;
-  const double qr = params.yaw_rate_std * params.yaw_rate_std;
-  // cppcheck-suppress useInitializationList ; once per filter, needs qv and qr first
-  Q_ = Eigen::Matrix<double, 6, 1>(qv, qv, qr, qv, qv, qr).asDiagonal();
-  const double wv = params.bias_velocity_walk_std * params.bias_velocity_walk_std;
-  const double wr = params.bias_yaw_rate_walk_std * params.bias_yaw_rate_walk_std;
-  Qb_ = Eigen::Vector3d(wv, wv, wr);
-  const double pv = params.bias_velocity_std * params.bias_velocity_std;
-  const double pr = params.bias_yaw_rate_std * params.bias_yaw_rate_std;
-  Pb0_ = Eigen::Vector3d(pv, pv, pr);
-  R_ = params.range_std * params.range_std;
+namespace {
+
+// [v, v, r]^2: the variances of a bias with velocity part v and yaw-rate part r.
+Eigen::Vector3d squared(double v, double r) { return Eigen::Vector3d(v * v, v * v, r * r); }
+
+}  // namespace
+
+BiasAugmentedEkf::BiasAugmentedEkf(const EkfParams& params)
+    : params_(params),
+      Q_(input_noise_covariance(params)),
+      Qb_(squared(params.bias_velocity_walk_std, params.bias_yaw_rate_walk_std)),
+      Pb0_(squared(params.bias_velocity_std, params.bias_yaw_rate_std)),
+      R_(params.range_std * params.range_std) {
   reset(params.initial_state, params.P0_diag.asDiagonal());
 }
 

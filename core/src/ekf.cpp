@@ -7,12 +7,14 @@
 
 namespace obsloc {
 
-RelativeEkf::RelativeEkf(const EkfParams& params) : params_(params) {
+Eigen::Matrix<double, 6, 6> input_noise_covariance(const EkfParams& params) {
   const double qv = params.velocity_std * params.velocity_std;
   const double qr = params.yaw_rate_std * params.yaw_rate_std;
-  // cppcheck-suppress useInitializationList ; once per filter, needs qv and qr first
-  Q_ = Eigen::Matrix<double, 6, 1>(qv, qv, qr, qv, qv, qr).asDiagonal();
-  R_ = params.range_std * params.range_std;
+  return Eigen::Matrix<double, 6, 1>(qv, qv, qr, qv, qv, qr).asDiagonal();
+}
+
+RelativeEkf::RelativeEkf(const EkfParams& params)
+    : params_(params), Q_(input_noise_covariance(params)), R_(params.range_std * params.range_std) {
   reset(params.initial_state, params.P0_diag.asDiagonal());
 }
 

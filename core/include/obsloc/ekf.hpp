@@ -24,6 +24,9 @@ struct EkfParams {
   double bias_yaw_rate_walk_std = 0.001; // rad/s per sqrt(s)
 };
 
+// Q: the covariance of the six measured inputs [vix, viy, ri, vjx, vjy, rj] (eq. 3).
+Eigen::Matrix<double, 6, 6> input_noise_covariance(const EkfParams& params);
+
 // Outcome of one range update.
 struct RangeUpdate {
   bool used = false;        // the update was applied
