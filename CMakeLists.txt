@@ -42,6 +42,17 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
+# tcmalloc (gperftools) as the programs' allocator: Ceres 2.1 builds its preprocessed
+# problem, evaluator and linear solver anew in every Solve, some 600 allocations per NMPC
+# step, and glibc's malloc took about a fifth of a step's time (README "NMPC"). Sanitizer
+# and fuzz builds keep their own allocator.
+option(OBSLOC_TCMALLOC "Link obsloc's programs against tcmalloc_minimal (gperftools)" ON)
+add_library(obsloc_allocator INTERFACE)
+if(OBSLOC_TCMALLOC AND NOT OBSLOC_SANITIZE AND NOT OBSLOC_FUZZ)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(TCMALLOC REQUIRED IMPORTED_TARGET libtcmalloc_minimal)
+  target_link_libraries(obsloc_allocator INTERFACE PkgConfig::TCMALLOC)
+endif()
 # LCM comes from the lcm wheel in the project venv (C++ library, lcm-gen, lcm.jar).
 file(GLOB OBSLOC_LCM_CMAKE_DIRS "${OBSLOC_VENV}/lib/python3*/site-packages/lib/lcm/cmake")
 find_package(lcm 1.5 REQUIRED CONFIG HINTS ${OBSLOC_LCM_CMAKE_DIRS})

@@ -11,6 +11,7 @@ cd "$root"
 apt_packages=(
   build-essential cmake ninja-build pkg-config
   libceres-dev libeigen3-dev        # NMPC solver and linear algebra
+  libgoogle-perftools-dev           # tcmalloc_minimal, the allocator (Ceres allocates per Solve)
   libgtest-dev libgmock-dev         # unit tests
   libbenchmark-dev                  # obsloc_bench
   libcli11-dev libyaml-cpp-dev      # CLI parsing, config files
