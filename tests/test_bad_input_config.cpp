@@ -61,6 +61,7 @@ TEST(BadInputConfig, WrongTypesAndShapes) {
       {"ekf:\n  P0_diag: 3\n", {"u.yaml:2:", "'ekf.P0_diag'", "list of 3 numbers, got 3"}},
       {"ekf:\n  P0_diag: [1, x, 1]\n", {"u.yaml:2:", "'ekf.P0_diag[1]'", "'x' is not a number"}},
       {"task:\n  scenario: 5\n", {"u.yaml:2:", "'task.scenario'", "'5' is not one of: localize, formation"}},
+      {"nmpc:\n  line_search_interpolation: linear\n", {"u.yaml:2:", "'nmpc.line_search_interpolation'", "'linear' is not one of: quadratic, cubic"}},
       {"nmpc: 50\n", {"u.yaml:1:", "'nmpc'", "expected a mapping of keys, got 50"}},
   });
 }
@@ -80,6 +81,7 @@ TEST(BadInputConfig, OutOfRangeAndInconsistentValues) {
   expect_all({
       {"nmpc:\n  horizon: 1\n", {"u.yaml:2:", "'nmpc.horizon'", "'1' is outside [2, 2000]"}},
       {"nmpc:\n  horizon: 5000\n", {"u.yaml:2:", "'5000' is outside"}},
+      {"nmpc:\n  line_search_iterations: -1\n", {"u.yaml:2:", "'nmpc.line_search_iterations'", "'-1' is outside [0, 1000]"}},
       {"trial:\n  dt: 0\n", {"u.yaml:2:", "'trial.dt'", "'0' must be > 0"}},
       {"trial:\n  duration: 0.001\n", {"u.yaml:2:", "'trial.duration'", "value '0.001' is shorter than one step (trial.dt = 0.01 s)"}},
       {"estimator:\n  bearings: 3.5\n", {"u.yaml:2:", "'estimator.bearings'", "whole number"}},

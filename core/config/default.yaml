@@ -102,6 +102,8 @@ nmpc:
   max_solve_ms: 0.0          # wall-time cap per control step; 0 = none. A cap makes results
                              # depend on the machine's speed (no bit-for-bit reproducibility)
   initial_trust_region_radius: 10000.0
+  line_search_iterations: 20         # Ceres' projected line search: step sizes tried; 0 = none
+  line_search_interpolation: quadratic  # quadratic (costs only) | cubic (costs and gradients)
 
 task:
   scenario: localize      # localize (J_C = 0, section 4.2) | formation (section 4.3)

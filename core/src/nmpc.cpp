@@ -106,6 +106,11 @@ void NmpcController::build_problem(bool with_task) {
                                  u_[k].data());                                 // J_U
     }
   }
+  // One elimination group of all blocks: what Ceres would otherwise build, block by block
+  // in a std::map, at every Solve (a third of its preprocessing; same steps, bit for bit).
+  ordering_ = std::make_shared<ceres::ParameterBlockOrdering>();
+  for (int k = 0; k <= n; ++k) ordering_->AddElementToGroup(x_[k].data(), 0);
+  for (int k = 0; k < n; ++k) ordering_->AddElementToGroup(u_[k].data(), 0);
   task_active_ = with_task;
   built_ = true;
 }
@@ -193,7 +198,13 @@ NmpcController::SolveReport NmpcController::solve() {
   options.max_num_iterations = params_.max_iterations;
   if (params_.max_solve_ms > 0.0) options.max_solver_time_in_seconds = params_.max_solve_ms * 1e-3;
   options.initial_trust_region_radius = params_.initial_trust_region_radius;
+  // Ceres runs a projected line search on any problem with parameter bounds (unless this is
+  // 0); with cubic interpolation it evaluates all Jacobians at every trial point.
+  options.max_num_line_search_step_size_iterations = params_.line_search_iterations;
+  options.line_search_interpolation_type =
+      params_.line_search_quadratic ? ceres::QUADRATIC : ceres::CUBIC;
   options.num_threads = 1;
+  options.linear_solver_ordering = ordering_;
   options.logging_type = std::getenv("OBSLOC_CERES_PROGRESS") ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
   options.minimizer_progress_to_stdout = std::getenv("OBSLOC_CERES_PROGRESS") != nullptr;
   ceres::Solver::Summary summary;

@@ -21,6 +21,8 @@
 
 namespace ceres {
 class Problem;
+template <typename T>
+class OrderedGroups;
 }
 
 namespace obsloc {
@@ -88,6 +90,7 @@ class NmpcController : public Controller {
   std::vector<Eigen::Vector2d> reference_;  // p~_k for J_C, k = 0..N
   std::vector<Eigen::Vector2d> p_lower_, p_upper_;  // 8f bounds of p_k, k = 0..N (residual data)
   double sqrt_w_C_ = 0.0;
+  std::shared_ptr<ceres::OrderedGroups<double*>> ordering_;  // Ceres' linear_solver_ordering
   bool built_ = false;
   bool task_active_ = false;
   int failures_ = 0;

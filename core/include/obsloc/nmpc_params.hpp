@@ -42,6 +42,12 @@ struct NmpcParams {
   int max_iterations = 1;       // per control step (1 = real-time iteration)
   double max_solve_ms = 0.0;    // per control step, wall time cap (0: none, deterministic)
   double initial_trust_region_radius = 1e4;
+  // Ceres' projected line search along each trust-region step of this bounded (8e) problem:
+  // step sizes tried (0 = none: the projected step is accepted or rejected as it is) and
+  // the interpolation between them. Quadratic needs only costs at the trial points; cubic
+  // also evaluates the gradient, i.e. all Jacobians, at each (README "NMPC").
+  int line_search_iterations = 20;
+  bool line_search_quadratic = true;  // false: cubic
 };
 
 }  // namespace obsloc

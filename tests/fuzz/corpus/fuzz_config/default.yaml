@@ -20,6 +20,20 @@ sim:
   init_position_half_width: 3.0  # m, initial world x, y of each robot uniform in [-w, w]
   init_yaw_half_width: 3.0       # rad, initial world yaw of each robot uniform in [-w, w]
 
+faults:  # sensor faults the simulator injects (core/include/obsloc/faults.hpp); all off
+  # A lower range rate is sim.range_period_steps (10-50 Hz = 10..2 steps at dt 0.01 s).
+  # Durations and delays must be whole numbers of trial.dt steps.
+  dropout_probability: 0.0       # each range is lost independently with this probability, [0, 1]
+  dropout_burst_rate: 0.0        # 1/s, dropout bursts start at this rate (probability rate*dt a step)
+  dropout_burst_duration: 1.0    # s, every range of a burst is lost
+  nlos_burst_rate: 0.0           # 1/s, non-line-of-sight bursts start at this rate
+  nlos_burst_duration: 1.0       # s, every range of a burst is too long by the burst's bias
+  nlos_bias: [0.3, 2.0]          # m, [min, max]: each burst's bias is drawn uniform in it
+  range_delay: 0.0               # s, ranges reach the estimator this late (see estimator.fusion_lag)
+  odometry_delay: 0.0            # s, velocities reach the estimator this late (see estimator.fusion_lag)
+  velocity_bias_i: [0.0, 0.0, 0.0]  # [m/s, m/s, rad/s] added to robot i's measured vx, vy, r
+  velocity_bias_j: [0.0, 0.0, 0.0]  # the same for robot j
+
 ekf:
   initial_state: [0.0, 0.0, 0.0]  # [x, y, psi]: the paper starts from zero
   P0_diag: [10.0, 10.0, 0.1]      # variances
@@ -28,6 +42,12 @@ ekf:
   range_std: 0.1       # m, R = range_std^2
   gating: false        # Mahalanobis gate on ranges (off in the paper)
   gate_chi2: 10.83     # NIS threshold: chi-square(1) at 99.9 %
+  bias_states: false   # add the odometry biases' effect on the relative motion, [b_x, b_y,
+                       #   b_psi] in i's frame, as states (core/include/obsloc/bias_ekf.hpp)
+  bias_velocity_std: 0.1        # m/s, their prior std (velocity part)
+  bias_yaw_rate_std: 0.01       # rad/s (yaw-rate part)
+  bias_velocity_walk_std: 0.01  # m/s per sqrt(s): random walk, how fast they may drift
+  bias_yaw_rate_walk_std: 0.001 # rad/s per sqrt(s)
 
 estimator:
   kind: bank           # bank: a Gaussian-sum bank of the EKF above, against the mirror
@@ -38,6 +58,15 @@ estimator:
   prune_log_ratio: -30.0  # bank: drop hypotheses this far below the best (log likelihood)
   nis_cap: 9.0         # bank: cap on one range's NIS in the weights (outlier tolerance)
   merge_distance: 0.3  # bank: merge hypotheses closer than this (m, rad)
+  restart_median_nis: 0.0  # bank: start again on the current range circle when the median NIS
+                       #   of the last restart_window fused (not gated) ranges is above this
+                       #   (consistent: 0.45; 0 = never), keeping the hypothesis it reported
+  restart_window: 200  # bank: ranges in that median (and at least between two restarts)
+  restart_gated_run: 400  # bank (restart on): also restart after this many ranges in a row
+                       #   rejected by the gate (its lock-out); longer than an NLOS burst
+  fusion_lag: 0.0      # s: fuse time-stamped velocities and ranges this far behind now and
+                       #   predict the estimate to now (exact for delays up to it; whole
+                       #   steps of trial.dt); 0: fuse on arrival as current
 
 random:
   v_max: 2.0     # m/s, per-axis velocity uniform in [-v_max, v_max]
@@ -73,6 +102,8 @@ nmpc:
   max_solve_ms: 0.0          # wall-time cap per control step; 0 = none. A cap makes results
                              # depend on the machine's speed (no bit-for-bit reproducibility)
   initial_trust_region_radius: 10000.0
+  line_search_iterations: 20         # Ceres' projected line search: step sizes tried; 0 = none
+  line_search_interpolation: quadratic  # quadratic (costs only) | cubic (costs and gradients)
 
 task:
   scenario: localize      # localize (J_C = 0, section 4.2) | formation (section 4.3)
