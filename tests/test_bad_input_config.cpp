@@ -61,7 +61,7 @@ TEST(BadInputConfig, WrongTypesAndShapes) {
       {"ekf:\n  P0_diag: 3\n", {"u.yaml:2:", "'ekf.P0_diag'", "list of 3 numbers, got 3"}},
       {"ekf:\n  P0_diag: [1, x, 1]\n", {"u.yaml:2:", "'ekf.P0_diag[1]'", "'x' is not a number"}},
       {"task:\n  scenario: 5\n", {"u.yaml:2:", "'task.scenario'", "'5' is not one of: localize, formation"}},
-      {"nmpc:\n  line_search_interpolation: linear\n", {"u.yaml:2:", "'nmpc.line_search_interpolation'", "'linear' is not one of: quadratic, cubic"}},
+      {"nmpc:\n  line_search_interpolation: linear\n", {"u.yaml:2:", "'nmpc.line_search_interpolation'", "'linear' is not one of: cubic, quadratic"}},
       {"nmpc: 50\n", {"u.yaml:1:", "'nmpc'", "expected a mapping of keys, got 50"}},
   });
 }

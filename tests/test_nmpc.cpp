@@ -272,7 +272,7 @@ TEST(Nmpc, WarmStartCutsIterations) {
   EXPECT_GE(better, compared * 9 / 10) << better << " of " << compared;
 }
 
-// The line-search settings reach Ceres: from the same warm starts, quadratic, cubic and no
+// The line-search settings reach Ceres: from the same warm starts, cubic, quadratic and no
 // line search take different steps (a setting dropped on the way would give equal plans),
 // and each returns a usable plan.
 TEST(Nmpc, LineSearchSettingsChangeTheSteps) {
@@ -280,19 +280,19 @@ TEST(Nmpc, LineSearchSettingsChangeTheSteps) {
   const Simulator start(c.sim, 2);
   TruthLoop loop(c, start.pose_i(), start.pose_j());
   NmpcController drive(c.nmpc, c.trial.dt);
-  NmpcParams cubic = c.nmpc, none = c.nmpc;
-  cubic.line_search_quadratic = false;
+  NmpcParams quadratic = c.nmpc, none = c.nmpc;
+  quadratic.line_search_quadratic = true;
   none.line_search_iterations = 0;
-  ASSERT_TRUE(c.nmpc.line_search_quadratic);
+  ASSERT_FALSE(c.nmpc.line_search_quadratic);
   ASSERT_GT(c.nmpc.line_search_iterations, 0);
   std::vector<Eigen::Vector3d> x;
   std::vector<Eigen::Vector4d> u;
-  int differ_cubic = 0, differ_none = 0, steps = 0;
+  int differ_quadratic = 0, differ_none = 0, steps = 0;
   loop.run(drive, 60, [&](int k, const ControllerInput& in, const Input&, const ControllerStatus&) {
     if (k >= 10) {  // the same warm start (the previous plan) for all three settings
       double cost[3];
       std::vector<Eigen::Vector4d> plans[3];
-      const NmpcParams* settings[3] = {&c.nmpc, &cubic, &none};
+      const NmpcParams* settings[3] = {&c.nmpc, &quadratic, &none};
       for (int i = 0; i < 3; ++i) {
         NmpcController ctrl(*settings[i], c.trial.dt);
         ctrl.set_plan(x, u, k - 1);
@@ -302,14 +302,14 @@ TEST(Nmpc, LineSearchSettingsChangeTheSteps) {
         plans[i] = ctrl.planned_inputs();
       }
       for (double j : cost) EXPECT_TRUE(std::isfinite(j) && j > 0.0) << "step " << k;
-      differ_cubic += plans[0] != plans[1] ? 1 : 0;
+      differ_quadratic += plans[0] != plans[1] ? 1 : 0;
       differ_none += plans[0] != plans[2] ? 1 : 0;
       ++steps;
     }
     x = drive.planned_states();
     u = drive.planned_inputs();
   });
-  EXPECT_GT(differ_cubic, 0) << "of " << steps;
+  EXPECT_GT(differ_quadratic, 0) << "of " << steps;
   EXPECT_GT(differ_none, 0) << "of " << steps;
 }
 

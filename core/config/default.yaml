@@ -103,7 +103,7 @@ nmpc:
                              # depend on the machine's speed (no bit-for-bit reproducibility)
   initial_trust_region_radius: 10000.0
   line_search_iterations: 20         # Ceres' projected line search: step sizes tried; 0 = none
-  line_search_interpolation: quadratic  # quadratic (costs only) | cubic (costs and gradients)
+  line_search_interpolation: cubic  # cubic (costs and gradients) | quadratic (costs only)
 
 task:
   scenario: localize      # localize (J_C = 0, section 4.2) | formation (section 4.3)

@@ -330,7 +330,7 @@ Config read_config(const Reader& r) {
   n.initial_trust_region_radius = r.positive("nmpc.initial_trust_region_radius", 1e16);
   n.line_search_iterations = r.integer("nmpc.line_search_iterations", 0, 1000);
   n.line_search_quadratic =
-      r.choice("nmpc.line_search_interpolation", {"quadratic", "cubic"}) == "quadratic";
+      r.choice("nmpc.line_search_interpolation", {"cubic", "quadratic"}) == "quadratic";
 
   c.task.scenario = r.choice("task.scenario", {"localize", "formation"});
   c.task.formation = r.vec2("task.formation", -1e3, 1e3);

@@ -44,10 +44,10 @@ struct NmpcParams {
   double initial_trust_region_radius = 1e4;
   // Ceres' projected line search along each trust-region step of this bounded (8e) problem:
   // step sizes tried (0 = none: the projected step is accepted or rejected as it is) and
-  // the interpolation between them. Quadratic needs only costs at the trial points; cubic
-  // also evaluates the gradient, i.e. all Jacobians, at each (README "NMPC").
+  // the interpolation between them. Cubic evaluates the gradient, i.e. all Jacobians, at
+  // each trial point; quadratic only costs: faster, but slower to converge (README "NMPC").
   int line_search_iterations = 20;
-  bool line_search_quadratic = true;  // false: cubic
+  bool line_search_quadratic = false;  // false: cubic
 };
 
 }  // namespace obsloc
