@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "fixed_seed_trials.hpp"
 #include "obsloc/angles.hpp"
 #include "obsloc/bias_ekf.hpp"
 #include "obsloc/config.hpp"
@@ -103,14 +104,8 @@ TEST(BiasEkf, TheBankWithBiasStatesConvergesUnderOdometryBiases) {
       "faults:\n  velocity_bias_i: [0.2, -0.2, 0.0]\n  velocity_bias_j: [-0.2, 0.2, 0.02]\n";
   const LoadedConfig plain = load_config_text(faults, "plain.yaml");
   const LoadedConfig states = load_config_text(faults + "ekf:\n  bias_states: true\n", "states.yaml");
-  int converged_plain = 0, converged_states = 0;
-  for (int s = 0; s < 6; ++s) {
-    TrialSpec spec;
-    spec.controller = "random";
-    spec.seed = 1000 + static_cast<std::uint64_t>(s);
-    converged_plain += run_trial(plain, spec).metrics.converged_all() ? 1 : 0;
-    converged_states += run_trial(states, spec).metrics.converged_all() ? 1 : 0;
-  }
+  const int converged_plain = converged_trials(fixed_seed_trials(plain, 6));
+  const int converged_states = converged_trials(fixed_seed_trials(states, 6));
   EXPECT_LE(converged_plain, 2);
   EXPECT_GE(converged_states, 5);
 }

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "fixed_seed_trials.hpp"
 #include "config_error.hpp"
 #include "obsloc/config.hpp"
 #include "obsloc/simulator.hpp"
@@ -343,15 +344,11 @@ TEST_P(ModerateFault, EstimatorStillConverges) {
   const LoadedConfig loaded = name.empty() ? load_config(std::nullopt)
                                            : load_config_text(read_text(path), path);
   ASSERT_EQ(name.empty(), !loaded.config.sim.faults.any() && loaded.config.sim.range_period_steps == 1);
-  int converged = 0;
-  double sq = 0.0;
   const int seeds = 6;
-  for (int s = 0; s < seeds; ++s) {
-    TrialSpec spec;
-    spec.controller = "random";
-    spec.seed = 1000 + static_cast<std::uint64_t>(s);
-    const TrialResult r = run_trial(loaded, spec);
-    converged += r.metrics.converged_all() ? 1 : 0;
+  const std::vector<TrialResult> results = fixed_seed_trials(loaded, seeds);
+  const int converged = converged_trials(results);
+  double sq = 0.0;
+  for (const TrialResult& r : results) {
     sq += std::pow(r.metrics.axis[0].rmse_last, 2) + std::pow(r.metrics.axis[1].rmse_last, 2);
   }
   const double rmse = std::sqrt(sq / seeds);

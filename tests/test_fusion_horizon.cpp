@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "fixed_seed_trials.hpp"
 #include "obsloc/config.hpp"
 #include "obsloc/fusion_horizon.hpp"
 #include "obsloc/simulator.hpp"
@@ -185,14 +186,8 @@ TEST(FusionHorizon, TwoHundredMillisecondDelaysConvergeOnAFusionHorizon) {
     const std::string faults = std::string("faults:\n  ") + which + ": 0.2\n";
     const LoadedConfig as_current = load_config_text(faults, "delay.yaml");
     const LoadedConfig fused = load_config_text(faults + "estimator:\n  fusion_lag: 0.2\n", "fused.yaml");
-    int converged_current = 0, converged_fused = 0;
-    for (int s = 0; s < 6; ++s) {
-      TrialSpec spec;
-      spec.controller = "random";
-      spec.seed = 1000 + static_cast<std::uint64_t>(s);
-      converged_current += run_trial(as_current, spec).metrics.converged_all() ? 1 : 0;
-      converged_fused += run_trial(fused, spec).metrics.converged_all() ? 1 : 0;
-    }
+    const int converged_current = converged_trials(fixed_seed_trials(as_current, 6));
+    const int converged_fused = converged_trials(fixed_seed_trials(fused, 6));
     EXPECT_LE(converged_current, 3) << which;
     EXPECT_GE(converged_fused, 5) << which;
   }
