@@ -1,4 +1,5 @@
-"""Command line: ``python -m analysis plot DIR|LOG [--out FIGDIR] [--trial K]``.
+"""Command line: ``python -m analysis plot DIR|LOG [--out FIGDIR] [--trial K]`` and
+``python -m analysis compare --a DIR... --b DIR...`` (analysis/compare.py).
 
 Exit status: 0 when the figures and the report were written (figures the input cannot
 support are skipped with a one-line message on stderr); 1 when some logs of a directory
@@ -10,6 +11,7 @@ the file.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import warnings
 from pathlib import Path
@@ -50,11 +52,33 @@ def parser() -> argparse.ArgumentParser:
                          "'states' = every states_*); default: all")
     pl.add_argument("--jobs", type=int, default=None,
                     help="processes reading logs (default: one per core)")
+    cp = sub.add_parser(
+        "compare", help="paired comparison of two set-ups' campaigns",
+        description="Compares set-up B with set-up A trial by trial on campaigns run with the "
+                    "same campaign seeds and trial counts (obsloc campaign --seed S, one "
+                    "directory per seed and set-up): convergence counts with McNemar's "
+                    "exact test, convergence time and RMSE with paired-bootstrap 95 %% "
+                    "intervals. Prints a markdown table. Exit 2 for inputs that cannot be "
+                    "paired or read, with the file and line.")
+    cp.add_argument("--a", nargs="+", type=Path, required=True, metavar="DIR",
+                    help="set-up A's campaign directories")
+    cp.add_argument("--b", nargs="+", type=Path, required=True, metavar="DIR",
+                    help="set-up B's campaign directories (the same campaign seeds)")
+    cp.add_argument("--labels", nargs=2, default=("A", "B"), metavar=("A", "B"))
+    cp.add_argument("--controller", default="nmpc",
+                    help="the controller whose trials are compared (default: nmpc)")
+    cp.add_argument("--resamples", type=int, default=10000,
+                    help="bootstrap resamples (default: 10000)")
+    cp.add_argument("--seed", type=int, default=1, help="bootstrap seed (default: 1)")
+    cp.add_argument("--json", type=Path, default=None, metavar="FILE",
+                    help="also write the figures as JSON here")
     return p
 
 
 def main(argv: Optional[List[str]] = None) -> int:
     args = parser().parse_args(argv)
+    if args.command == "compare":
+        return _compare(args)
     from . import logs  # after argparse: --help needs no matplotlib
 
     with warnings.catch_warnings():  # restores the caller's warning set-up afterwards
@@ -110,6 +134,29 @@ def _plot(args) -> int:
         _say(f"error: {len(ds.unreadable)} unreadable log(s) skipped: "
              + "; ".join(ds.unreadable))
     return 1 if (ds.unreadable or res.failed) else 0
+
+
+def _compare(args) -> int:
+    from . import compare
+
+    if args.resamples < 100:
+        _say(f"error: --resamples {args.resamples}: at least 100 are needed for a 95 % interval")
+        return 2
+    try:
+        a = compare.read_trials(args.labels[0], args.a, args.controller)
+        b = compare.read_trials(args.labels[1], args.b, args.controller)
+        result = compare.compare(a, b, args.resamples, args.seed)
+    except compare.CompareError as e:
+        _say(f"error: {e}")
+        return 2
+    sys.stdout.write(compare.markdown(result))
+    if args.json is not None:
+        try:
+            args.json.write_text(json.dumps(result, indent=1) + "\n")
+        except OSError as e:
+            _say(f"error: {args.json}: {e.strerror or e}")
+            return 2
+    return 0
 
 
 if __name__ == "__main__":
