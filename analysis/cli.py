@@ -20,8 +20,8 @@ from typing import List, Optional
 PROG = "obsloc-plot"
 
 
-def _say(msg: str) -> None:
-    print(f"{PROG}: {msg}", file=sys.stderr, flush=True)
+def _say(msg: str, prog: str = PROG) -> None:
+    print(f"{prog}: {msg}", file=sys.stderr, flush=True)
 
 
 def _showwarning(message, category, filename, lineno, file=None, line=None):
@@ -140,21 +140,22 @@ def _compare(args) -> int:
     from . import compare
 
     if args.resamples < 100:
-        _say(f"error: --resamples {args.resamples}: at least 100 are needed for a 95 % interval")
+        _say(f"error: --resamples {args.resamples}: at least 100 are needed for a 95 % interval",
+             "obsloc-compare")
         return 2
     try:
         a = compare.read_trials(args.labels[0], args.a, args.controller)
         b = compare.read_trials(args.labels[1], args.b, args.controller)
         result = compare.compare(a, b, args.resamples, args.seed)
     except compare.CompareError as e:
-        _say(f"error: {e}")
+        _say(f"error: {e}", "obsloc-compare")
         return 2
     sys.stdout.write(compare.markdown(result))
     if args.json is not None:
         try:
             args.json.write_text(json.dumps(result, indent=1) + "\n")
         except OSError as e:
-            _say(f"error: {args.json}: {e.strerror or e}")
+            _say(f"error: {args.json}: {e.strerror or e}", "obsloc-compare")
             return 2
     return 0
 

@@ -195,7 +195,8 @@ def test_cli_prints_the_table_writes_json_and_exits_2_on_bad_input(tmp_path, cap
     assert data["trials"] == 30 and stat(data, "slowest-axis t_conv, mean")["diff"] == pytest.approx(2.0)
     bad = campaign(tmp_path / "c", rng_rows(29, 12))
     assert cli.main(["compare", "--a", str(a), "--b", str(bad), "--resamples", "500"]) == 2
-    assert "1 trial(s) only in A" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.startswith("obsloc-compare: error: ") and "1 trial(s) only in A" in err
     assert cli.main(["compare", "--a", str(a), "--b", str(b), "--resamples", "10"]) == 2
     assert "--resamples 10" in capsys.readouterr().err
 
