@@ -67,6 +67,9 @@ def parser() -> argparse.ArgumentParser:
     cp.add_argument("--labels", nargs=2, default=("A", "B"), metavar=("A", "B"))
     cp.add_argument("--controller", default="nmpc",
                     help="the controller whose trials are compared (default: nmpc)")
+    cp.add_argument("--controller-b", default=None, metavar="NAME",
+                    help="B's controller if it is another (e.g. --a DIR --b DIR "
+                         "--controller-b random: the paper's NMPC-vs-random pairing)")
     cp.add_argument("--resamples", type=int, default=10000,
                     help="bootstrap resamples (default: 10000)")
     cp.add_argument("--seed", type=int, default=1, help="bootstrap seed (default: 1)")
@@ -145,7 +148,7 @@ def _compare(args) -> int:
         return 2
     try:
         a = compare.read_trials(args.labels[0], args.a, args.controller)
-        b = compare.read_trials(args.labels[1], args.b, args.controller)
+        b = compare.read_trials(args.labels[1], args.b, args.controller_b or args.controller)
         result = compare.compare(a, b, args.resamples, args.seed)
     except compare.CompareError as e:
         _say(f"error: {e}", "obsloc-compare")

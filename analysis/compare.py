@@ -2,7 +2,8 @@
 
 Trial k of campaign seed S has the same initial truth and noise under any configuration, so
 two set-ups run on the same campaign seeds are compared trial by trial: each trial is a pair
-(same trial seed, same controller). The closed loop is chaotic (a change that leaves the
+(same trial seed). A set-up is one controller's trials in some campaign directories, so the
+two controllers of one campaign (NMPC against the random baseline) pair the same way. The closed loop is chaotic (a change that leaves the
 plans equal up to rounding still moves individual convergence times by seconds), so a
 difference is only reported with its paired-bootstrap 95 % interval; convergence counts get
 McNemar's exact test on the discordant pairs.
@@ -19,7 +20,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Sequence, Tuple
 
 import numpy as np
 import yaml
@@ -31,9 +32,9 @@ class CompareError(RuntimeError):
 
 @dataclass
 class Trials:
-    """One set-up's trials, keyed by (controller, trial seed)."""
+    """One set-up's trials (one controller's), keyed by trial seed."""
     label: str
-    keys: List[Tuple[str, str]]
+    keys: List[str]
     converged: np.ndarray   # bool
     t_slow: np.ndarray      # s
     rmse: np.ndarray        # m
@@ -75,11 +76,12 @@ _AXES = ("t_conv_x", "t_conv_y", "t_conv_psi")
 _NEEDED = ("controller", "seed", "converged", "rmse_last5_x", "rmse_last5_y") + _AXES
 
 
-def read_trials(label: str, directories: Sequence[Path], controller: Optional[str]) -> Trials:
-    """Every trial of the campaign directories (several campaign seeds make one set-up)."""
-    keys: List[Tuple[str, str]] = []
+def read_trials(label: str, directories: Sequence[Path], controller: str) -> Trials:
+    """The controller's trials in the campaign directories (several campaign seeds make one
+    set-up)."""
+    keys: List[str] = []
     conv, slow, rmse, solve = [], [], [], []
-    where: Dict[Tuple[str, str], str] = {}
+    where: Dict[str, str] = {}
     for d in directories:
         d = Path(d)
         duration = _duration(d)
@@ -104,12 +106,11 @@ def read_trials(label: str, directories: Sequence[Path], controller: Optional[st
                 if len(cells) != len(header):
                     raise CompareError(f"{path}:{line}: {len(cells)} cells, the header has "
                                        f"{len(header)} (truncated or damaged line)")
-                name = cells[col["controller"]]
-                if controller is not None and name != controller:
+                if cells[col["controller"]] != controller:
                     continue
-                key = (name, cells[col["seed"]])
+                key = cells[col["seed"]].strip()
                 if key in where:
-                    raise CompareError(f"{path}:{line}: trial seed {key[1]} ({name}) is also in "
+                    raise CompareError(f"{path}:{line}: trial seed {key} ({controller}) is also in "
                                        f"{where[key]}: the same campaign seed twice?")
                 where[key] = f"{path}:{line}"
                 flag = cells[col["converged"]].strip()
@@ -124,8 +125,8 @@ def read_trials(label: str, directories: Sequence[Path], controller: Optional[st
                 solve.append(_number(path, line, "solve_ms_median", cells[col["solve_ms_median"]], True)
                              if "solve_ms_median" in col else math.nan)
     if not keys:
-        which = f" of controller '{controller}'" if controller else ""
-        raise CompareError(f"{label}: no trials{which} in {', '.join(map(str, directories))}")
+        raise CompareError(f"{label}: no trials of controller '{controller}' in "
+                           f"{', '.join(map(str, directories))}")
     return Trials(label, keys, np.array(conv), np.array(slow), np.array(rmse), np.array(solve))
 
 
@@ -136,7 +137,7 @@ def pair(a: Trials, b: Trials) -> Tuple[Trials, Trials]:
     only_b = [k for k in b.keys if k not in set(a.keys)]
     if only_a or only_b:
         def show(ks):
-            return ", ".join(f"{c} {s}" for c, s in ks[:3]) + (" ..." if len(ks) > 3 else "")
+            return "trial seeds " + ", ".join(ks[:3]) + (" ..." if len(ks) > 3 else "")
         parts = []
         if only_a:
             parts.append(f"{len(only_a)} trial(s) only in {a.label} ({show(only_a)})")

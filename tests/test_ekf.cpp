@@ -1,6 +1,8 @@
 // The relative EKF (eq. 3-4) and the EKF bank.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
@@ -10,6 +12,7 @@
 #include "obsloc/ekf_bank.hpp"
 #include "obsloc/random_controller.hpp"
 #include "obsloc/simulator.hpp"
+#include "obsloc/trial.hpp"
 
 namespace obsloc {
 namespace {
@@ -281,6 +284,31 @@ TEST(EkfBank, GatedRangesOfAnNlosBurstDoNotRestartIt) {
     const Eigen::Vector3d e = error_of(bank.state(), f.sim.relative_truth());
     EXPECT_LT(e.head<2>().norm(), 0.5) << "seed " << seed;
   }
+}
+
+// A campaign trial the bank loses without its restart (campaign seed 19, trial 20 of the
+// NMPC): the plan stalls on constant velocities at the input bounds (Ceres rejects the
+// projected steps) while the filter drifts off with a shrinking covariance, and the pair
+// flies apart (40 and 95 m RMSE). The default restart fires and the trial converges. Pinned
+// by its trial seed: if a change elsewhere stops this trial from being lost without the
+// restart, find another with `tools/obsloc-compare` on a default vs `restart_median_nis: 0`
+// campaign (README "Deviations": 2 of 600 trials).
+TEST(EkfBank, DefaultRestartRescuesACampaignTrialLostWithoutIt) {
+  LoadedConfig on = load_config(std::nullopt);
+  ASSERT_GT(on.config.estimator.restart_median_nis, 0.0);
+  on.config.trial.duration = 20.0;  // converged by 8 s with the restart; tens of metres off by 20 s without
+  LoadedConfig off = on;
+  off.config.estimator.restart_median_nis = 0.0;
+  TrialSpec spec;
+  spec.controller = "nmpc";
+  spec.seed = 11682822177170421693ULL;
+  const TrialResult with = run_trial(on, spec), without = run_trial(off, spec);
+  EXPECT_FALSE(without.metrics.converged_all());
+  EXPECT_EQ(without.estimator_restarts, 0);
+  EXPECT_GT(std::hypot(without.metrics.axis[0].rmse_last, without.metrics.axis[1].rmse_last), 5.0);
+  EXPECT_TRUE(with.metrics.converged_all());
+  EXPECT_GE(with.estimator_restarts, 1);
+  EXPECT_LT(std::hypot(with.metrics.axis[0].rmse_last, with.metrics.axis[1].rmse_last), 0.2);
 }
 
 // On consistent data the restart does not fire: 10 seeds of 60 s of the random baseline.

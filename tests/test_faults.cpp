@@ -360,7 +360,7 @@ TEST_P(ModerateFault, EstimatorStillConverges) {
 INSTANTIATE_TEST_SUITE_P(Faults, ModerateFault,
                          ::testing::Values("", "dropout-20.yaml", "nlos-short.yaml", "rate-10hz.yaml",
                                            "range-delay-50ms.yaml", "odometry-delay-50ms.yaml",
-                                           "velocity-bias-0.05.yaml", "nlos-short-restart.yaml",
+                                           "velocity-bias-0.05.yaml", "nlos-short-norestart.yaml",
                                            "range-delay-200ms-fused.yaml",
                                            "odometry-delay-200ms-fused.yaml"));
 

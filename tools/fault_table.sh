@@ -27,10 +27,10 @@ while [ $# -gt 0 ]; do
 done
 if [ ${#configs[@]} -eq 0 ]; then
   configs=(none)
-  for f in none-restart none-bias-states dropout-20 dropout-50 nlos-short-nogate nlos-short nlos-short-restart nlos-long-nogate nlos-long nlos-long-restart rate-50hz rate-10hz range-delay-50ms \
+  for f in none-norestart none-bias-states dropout-20 dropout-50 nlos-short-nogate nlos-short nlos-short-norestart nlos-long-nogate nlos-long nlos-long-norestart rate-50hz rate-10hz range-delay-50ms \
            range-delay-200ms range-delay-50ms-fused range-delay-200ms-fused odometry-delay-50ms \
            odometry-delay-200ms odometry-delay-50ms-fused \
-           odometry-delay-50ms-fused-restart odometry-delay-200ms-fused velocity-bias-0.05 \
+           odometry-delay-50ms-fused-norestart odometry-delay-200ms-fused velocity-bias-0.05 \
            velocity-bias-0.05-states velocity-bias-0.2 velocity-bias-0.2-states; do
     configs+=("configs/faults/$f.yaml")
   done

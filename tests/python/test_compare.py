@@ -182,6 +182,19 @@ def test_unpaired_duplicate_and_missing_inputs_are_refused(tmp_path):
         compare.read_trials("A", [tmp_path / "a"], "pid")
 
 
+def test_two_controllers_of_one_campaign_pair_by_trial_seed(tmp_path):
+    # The synthetic random trials converge at 9 s on every seed: NMPC vs random pairs them.
+    d = campaign(tmp_path / "a", rng_rows(20, 14))
+    nmpc = compare.read_trials("nmpc", [d], "nmpc")
+    rnd = compare.read_trials("random", [d], "random")
+    res = compare.compare(nmpc, rnd, resamples=500)
+    assert res["trials"] == 20
+    mean = stat(res, "slowest-axis t_conv, mean")
+    assert mean["b"] == pytest.approx(9.0) and mean["diff"] == pytest.approx(9.0 - mean["a"])
+    assert cli.main(["compare", "--a", str(d), "--b", str(d), "--controller-b", "random",
+                     "--resamples", "200"]) == 0
+
+
 def test_cli_prints_the_table_writes_json_and_exits_2_on_bad_input(tmp_path, capsys):
     a = campaign(tmp_path / "a", rng_rows(30, 12))
     b = campaign(tmp_path / "b", rng_rows(30, 12, shift_t=2.0))

@@ -58,7 +58,7 @@ estimator:
   prune_log_ratio: -30.0  # bank: drop hypotheses this far below the best (log likelihood)
   nis_cap: 9.0         # bank: cap on one range's NIS in the weights (outlier tolerance)
   merge_distance: 0.3  # bank: merge hypotheses closer than this (m, rad)
-  restart_median_nis: 0.0  # bank: start again on the current range circle when the median NIS
+  restart_median_nis: 3.0  # bank: start again on the current range circle when the median NIS
                        #   of the last restart_window fused (not gated) ranges is above this
                        #   (consistent: 0.45; 0 = never), keeping the hypothesis it reported
   restart_window: 200  # bank: ranges in that median (and at least between two restarts)

@@ -1,4 +1,4 @@
-# With the bank restart of none-restart.yaml.
+# Without the bank restart (on by default; none-norestart.yaml).
 # Both robots' velocities reach the estimator 50 ms (5 steps) late, time-stamped; the
 # estimator fuses them at their own time, 50 ms behind now, and predicts to now
 # (estimator.fusion_lag; core/include/obsloc/fusion_horizon.hpp).
@@ -6,6 +6,4 @@ faults:
   odometry_delay: 0.05
 estimator:
   fusion_lag: 0.05
-  restart_median_nis: 3.0
-  restart_window: 200
-  restart_gated_run: 400
+  restart_median_nis: 0.0   # never restart

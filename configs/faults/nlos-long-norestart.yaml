@@ -1,4 +1,4 @@
-# With the bank restart of none-restart.yaml.
+# Without the bank restart (on by default; none-norestart.yaml).
 # NLOS, severe: 2-s bursts starting at 0.2/s (about 29 % of ranges), each too long by
 # a bias uniform in [0.3, 2] m. The EKF's Mahalanobis gate is on.
 # Without the gate (nlos-long-nogate.yaml) the biased ranges pull the estimate off.
@@ -9,6 +9,4 @@ faults:
 ekf:
   gating: true   # chi-square(1) gate, ekf.gate_chi2 = 10.83 (99.9 %)
 estimator:
-  restart_median_nis: 3.0
-  restart_window: 200
-  restart_gated_run: 400
+  restart_median_nis: 0.0   # never restart

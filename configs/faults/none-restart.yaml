@@ -1,7 +1,0 @@
-# No fault; the bank restarts itself on the current range circle when the median NIS of
-# its last 200 fused ranges is above 3 (a consistent filter's is 0.45), or after 400
-# ranges in a row rejected by the gate (off here: no gate).
-estimator:
-  restart_median_nis: 3.0
-  restart_window: 200
-  restart_gated_run: 400
