@@ -36,7 +36,7 @@ struct EstimatorParams {
   // (the gate's lock-out: once the estimate is off, every range looks like an outlier);
   // make that longer than the NLOS bursts the gate is there for. 0: never. On by default:
   // over 600 campaign trials it fired in 3, rescued the 2 that were lost, and left the other
-  // 597 bit-identical (README "Faults").
+  // 597 bit-identical (README "Deviations").
   double restart_median_nis = 3.0;
   int restart_window = 200;
   int restart_gated_run = 400;
