@@ -108,8 +108,9 @@ void NmpcController::build_problem(bool with_task) {
   }
   // One elimination group of all blocks: what Ceres would otherwise build, block by block
   // in a std::map, at every Solve (a third of its preprocessing; same steps, bit for bit).
+  // Only the free blocks: Ceres removes constant ones (x_0) from the ordering it is given.
   ordering_ = std::make_shared<ceres::ParameterBlockOrdering>();
-  for (int k = 0; k <= n; ++k) ordering_->AddElementToGroup(x_[k].data(), 0);
+  for (int k = 1; k <= n; ++k) ordering_->AddElementToGroup(x_[k].data(), 0);
   for (int k = 0; k < n; ++k) ordering_->AddElementToGroup(u_[k].data(), 0);
   task_active_ = with_task;
   built_ = true;
