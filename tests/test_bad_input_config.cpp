@@ -62,6 +62,7 @@ TEST(BadInputConfig, WrongTypesAndShapes) {
       {"ekf:\n  P0_diag: [1, x, 1]\n", {"u.yaml:2:", "'ekf.P0_diag[1]'", "'x' is not a number"}},
       {"task:\n  scenario: 5\n", {"u.yaml:2:", "'task.scenario'", "'5' is not one of: localize, formation"}},
       {"nmpc:\n  line_search_interpolation: linear\n", {"u.yaml:2:", "'nmpc.line_search_interpolation'", "'linear' is not one of: cubic, quadratic"}},
+      {"nmpc:\n  warm_start_states: rollout\n", {"u.yaml:2:", "'nmpc.warm_start_states'", "'rollout' is not one of: shift, roll_out"}},
       {"nmpc: 50\n", {"u.yaml:1:", "'nmpc'", "expected a mapping of keys, got 50"}},
   });
 }

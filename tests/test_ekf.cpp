@@ -297,6 +297,8 @@ TEST(EkfBank, DefaultRestartRescuesACampaignTrialLostWithoutIt) {
   LoadedConfig on = load_config(std::nullopt);
   ASSERT_GT(on.config.estimator.restart_median_nis, 0.0);
   on.config.trial.duration = 20.0;  // converged by 8 s with the restart; tens of metres off by 20 s without
+  // The trial was lost under the warm start of the time (states rolled out every step).
+  on.config.nmpc.warm_start_shift_states = false;
   LoadedConfig off = on;
   off.config.estimator.restart_median_nis = 0.0;
   TrialSpec spec;

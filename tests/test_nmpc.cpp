@@ -387,6 +387,92 @@ TEST(Nmpc, WarmStartMovesThePlanByTheElapsedStages) {
   expect_moved_by(3, "step 14");
 }
 
+// With zero iterations Ceres returns its starting point, so the plan is the warm start:
+// by default the previous plan's states moved with its inputs and translated to start at
+// the new x_0, their gaps (8b) kept, the new last stage following the held input; with
+// `roll_out` the states integrated from x_0.
+TEST(Nmpc, WarmStartStatesAreThePreviousPlanMovedOrRolledOut) {
+  const Config c = default_config();
+  ASSERT_TRUE(c.nmpc.warm_start_shift_states);
+  const int n = c.nmpc.horizon;
+  std::vector<Eigen::Vector3d> x(n + 1);
+  std::vector<Eigen::Vector4d> u(n, Eigen::Vector4d(0.5, -0.5, 1.0, 0.25));
+  for (int k = 0; k <= n; ++k) x[k] = Eigen::Vector3d(1.0 + 0.01 * k * k, -1.0 + 0.03 * k, 0.7);
+  ControllerInput in;
+  in.step = 10;  // one stage after the plan of step 9
+  in.estimate = State(1.2, -0.9, 0.7);
+  in.covariance = Covariance::Identity() * 0.01;
+  for (bool shift : {true, false}) {
+    NmpcParams p = c.nmpc;
+    p.warm_start_shift_states = shift;
+    NmpcController ctrl(p, c.trial.dt);
+    ctrl.set_max_iterations(0);
+    ctrl.set_plan(x, u, /*step=*/9);
+    const NmpcController::SolveReport r = ctrl.solve_at(in, /*shift=*/true);
+    ASSERT_TRUE(r.ok) << r.termination;
+    const auto& s = ctrl.planned_states();
+    EXPECT_EQ(s[0].head<2>(), in.estimate.head<2>());
+    const double cs = std::cos(0.7), sn = std::sin(0.7);
+    const Eigen::Vector2d f(cs * 1.0 - sn * 0.25 - 0.5, sn * 1.0 + cs * 0.25 + 0.5);
+    for (int k = 1; k <= n; ++k) {
+      // Moved by one stage and translated to start at x_0 (x_1 of the old plan is now x_0).
+      const Eigen::Vector2d delta = in.estimate.head<2>() - x[1].head<2>();
+      const Eigen::Vector2d expected =
+          shift ? (k < n ? Eigen::Vector2d(x[k + 1].head<2>() + delta)
+                         : Eigen::Vector2d(x[n].head<2>() + delta + f * p.dt))
+                : Eigen::Vector2d(in.estimate.head<2>() + f * p.dt * k);
+      EXPECT_NEAR((s[k].head<2>() - expected).norm(), 0.0, 1e-12)
+          << (shift ? "shift" : "roll_out") << ", stage " << k;
+    }
+  }
+}
+
+// Between two moves of the plan (every other control step: a stage is two) the states are
+// translated to the new x_0; kept where they were, the first stage would have to cover in
+// 0.02 s what the pair flew in 0.01 s, and the one iteration would answer with a jolt in
+// u_0 at every other step (measured: 0.22-0.27 m/s a step on campaign trials, vs 0.04).
+TEST(Nmpc, CommandsDoNotAlternateBetweenControlSteps) {
+  const Config c = default_config();
+  const Pose starts[3][2] = {{pose(0, 0, 0), pose(2.5, -1.5, 0.8)},
+                             {pose(0, 0, 0), pose(-1.0, 3.0, -2.0)},
+                             {pose(0, 0, 0), pose(3.5, 2.0, 2.5)}};
+  for (const auto& start : starts) {
+    TruthLoop loop(c, start[0], start[1]);
+    NmpcController ctrl(c.nmpc, c.trial.dt);
+    Input last = Input::Zero();
+    double rate = 0.0;
+    int n = 0;
+    loop.run(ctrl, 400, [&](int k, const ControllerInput&, const Input& u, const ControllerStatus&) {
+      if (k >= 100) {  // past the start-up
+        rate += (to_planar(u) - to_planar(last)).cwiseAbs().mean();
+        ++n;
+      }
+      last = u;
+    });
+    EXPECT_LT(rate / n, 0.1) << "mean |u_k - u_k-1| per coordinate, m/s";
+  }
+}
+
+// The mechanism the shifted states remove. Campaign seed 11, trial 9: with the states rolled
+// out every step, each single iteration moves the rolled-out plan (which leaves the 8f box)
+// back into it by opening dynamics gaps, and the next roll-out undoes it; the pair parks at
+// the box's corner with a tenth of the converged |f_O| for 30 s, and the estimate drifts.
+// Moving the states keeps the iterate, and the pair circles inside the box.
+TEST(Nmpc, ShiftedStatesKeepTheSingleIterationFromParkingInACorner) {
+  LoadedConfig shift = load_config(std::nullopt);
+  ASSERT_TRUE(shift.config.nmpc.warm_start_shift_states);
+  LoadedConfig roll = shift;
+  roll.config.nmpc.warm_start_shift_states = false;
+  TrialSpec spec;
+  spec.controller = "nmpc";
+  spec.seed = 16757054370369989266ULL;
+  const TrialResult a = run_trial(shift, spec), b = run_trial(roll, spec);
+  const double rmse_shift = std::hypot(a.metrics.axis[0].rmse_last, a.metrics.axis[1].rmse_last);
+  const double rmse_roll = std::hypot(b.metrics.axis[0].rmse_last, b.metrics.axis[1].rmse_last);
+  EXPECT_TRUE(a.metrics.converged_all());
+  EXPECT_LT(rmse_shift, 0.1);
+  EXPECT_GT(rmse_roll, 0.25);
+}
 
 // CONTROLLER_STATUS.cost_observability is J_O of the returned plan in the form the solver
 // minimizes: w_O (a_O / (|f_O / d^k| + eps_O))^2 summed over the stages.

@@ -331,6 +331,8 @@ Config read_config(const Reader& r) {
   n.line_search_iterations = r.integer("nmpc.line_search_iterations", 0, 1000);
   n.line_search_quadratic =
       r.choice("nmpc.line_search_interpolation", {"cubic", "quadratic"}) == "quadratic";
+  n.warm_start_shift_states =
+      r.choice("nmpc.warm_start_states", {"shift", "roll_out"}) == "shift";
 
   c.task.scenario = r.choice("task.scenario", {"localize", "formation"});
   c.task.formation = r.vec2("task.formation", -1e3, 1e3);

@@ -118,40 +118,55 @@ void NmpcController::build_problem(bool with_task) {
 
 // The warm start is the previous plan moved by the whole stages (delta_t) that elapsed
 // since it was made, its last input held; between two such moves (delta_t = 2 dt: every
-// other step) the plan is re-solved as it stands. Measured against averaging the old plan
-// over the moved grid (which blurs it a little at every step: 100 times a second) and
-// against a grid fixed in absolute time with a shortened first stage: README "NMPC".
+// other step) the plan is re-solved as it stands. Its states are moved alike and
+// translated to the new x_0 (or, with `roll_out`, integrated afresh). Measured against
+// averaging the old plan over the moved grid (which blurs it a little at every step: 100
+// times a second), against a grid fixed in absolute time with a shortened first stage, and
+// (the states) against rolling them out and against moving them untranslated: README "NMPC".
 int NmpcController::stages_elapsed(std::int64_t step) const {
   const double q = control_dt_ / params_.dt;  // stages per control step
   return static_cast<int>(std::floor(static_cast<double>(step) * q + 1e-9));
 }
 
-void NmpcController::shift_plan(std::int64_t step) {
+bool NmpcController::shift_plan(std::int64_t step, const Eigen::Vector3d& planned_x0) {
   const int n = params_.horizon;
   // Steps may be skipped (a live controller missing an estimate) or restart (a new run).
-  const int m = std::clamp(last_step_ >= 0 && step > last_step_
-                               ? stages_elapsed(step) - stages_elapsed(last_step_) : 0, 0, n);
+  const bool continues = last_step_ >= 0 && step > last_step_;
+  const int m = std::clamp(continues ? stages_elapsed(step) - stages_elapsed(last_step_) : 0, 0, n);
   for (int k = 0; k < n; ++k) shifted_[k] = u_[std::min(n - 1, k + m)];  // the last one held
   for (int k = 0; k < n; ++k) u_[k] = clip(shifted_[k], params_.v_min, params_.v_max);
+  if (!continues || !params_.warm_start_shift_states) return false;
+  // The states move with the inputs and are translated to start at the new x_0 (8b does
+  // not depend on the position, so every gap is kept and the first one is the old plan's
+  // gap at that stage); the m new ones at the end follow the held input.
+  const Eigen::Vector2d delta = x_[0].head<2>() - (m == 0 ? planned_x0 : x_[m]).head<2>();
+  for (int k = 1; k + m <= n; ++k) x_[k] = x_[k + m];
+  const double psi = x_[0][2];
+  for (int k = 1; k <= n - m; ++k) {
+    x_[k].head<2>() += delta;
+    x_[k][2] = psi;
+  }
+  for (int k = std::max(1, n - m + 1); k <= n; ++k) x_[k] = next_state(x_[k - 1], u_[k - 1]);
+  return true;
 }
 
-// States rolled out from x_0 with the current inputs (gaps closed), clipped to 8f so the
-// start is feasible for Ceres' bounds.
-void NmpcController::roll_out() {
-  const int n = params_.horizon;
-  for (int k = 0; k < n; ++k) {
-    const Eigen::Vector3d& x = x_[k];
-    const Eigen::Vector4d& v = u_[k];
-    const double c = std::cos(x[2]), s = std::sin(x[2]);
-    Eigen::Vector3d next = x;
-    next[0] += params_.dt * (c * v[2] - s * v[3] - v[0]);
-    next[1] += params_.dt * (s * v[2] + c * v[3] - v[1]);
-    if (params_.position_bound_weight <= 0.0) {  // Ceres bounds need a feasible start
-      next[0] = std::clamp(next[0], params_.p_min, params_.p_max);
-      next[1] = std::clamp(next[1], params_.p_min, params_.p_max);
-    }
-    x_[k + 1] = next;
+// x_{k+1} = x_k + f(x_k, u_k) dt (eq. 1 with zero yaw rates), clipped to 8f when 8f is a
+// Ceres bound (Ceres needs a feasible start).
+Eigen::Vector3d NmpcController::next_state(const Eigen::Vector3d& x, const Eigen::Vector4d& v) const {
+  const double c = std::cos(x[2]), s = std::sin(x[2]);
+  Eigen::Vector3d next = x;
+  next[0] += params_.dt * (c * v[2] - s * v[3] - v[0]);
+  next[1] += params_.dt * (s * v[2] + c * v[3] - v[1]);
+  if (params_.position_bound_weight <= 0.0) {
+    next[0] = std::clamp(next[0], params_.p_min, params_.p_max);
+    next[1] = std::clamp(next[1], params_.p_min, params_.p_max);
   }
+  return next;
+}
+
+// States rolled out from x_0 with the current inputs (gaps closed).
+void NmpcController::roll_out() {
+  for (int k = 0; k < params_.horizon; ++k) x_[k + 1] = next_state(x_[k], u_[k]);
 }
 
 void NmpcController::prepare(const ControllerInput& in) {
@@ -249,10 +264,11 @@ void NmpcController::set_plan(const std::vector<Eigen::Vector3d>& x,
 }
 
 NmpcController::SolveReport NmpcController::solve_at(const ControllerInput& in, bool shift) {
+  const Eigen::Vector3d planned_x0 = x_[0];  // the current plan's start, before prepare() moves it
   prepare(in);
-  if (shift) shift_plan(in.step);
+  const bool states_moved = shift && shift_plan(in.step, planned_x0);
   last_step_ = in.step;
-  roll_out();
+  if (!states_moved) roll_out();
   return solve();
 }
 

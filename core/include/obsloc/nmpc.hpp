@@ -72,7 +72,9 @@ class NmpcController : public Controller {
   void build_problem(bool with_task);
   void initial_guess();
   int stages_elapsed(std::int64_t step) const;
-  void shift_plan(std::int64_t step);
+  // Moves the plan to `step`; true if the states moved too (else they are to be rolled out).
+  bool shift_plan(std::int64_t step, const Eigen::Vector3d& planned_x0);
+  Eigen::Vector3d next_state(const Eigen::Vector3d& x, const Eigen::Vector4d& v) const;
   void roll_out();
   void prepare(const ControllerInput& in);
   SolveReport solve();

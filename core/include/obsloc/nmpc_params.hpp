@@ -48,6 +48,11 @@ struct NmpcParams {
   // each trial point; quadratic only costs: faster, but slower to converge (README "NMPC").
   int line_search_iterations = 20;
   bool line_search_quadratic = false;  // false: cubic
+  // Warm start of the states: true = the previous plan's states moved with its inputs and
+  // translated to start at the new x_0, their dynamics gaps (8b) kept, so that one iteration
+  // a step carries on from the last; false = rolled out from x_0 with the moved inputs (gaps
+  // closed, which undoes part of every iteration: README "The NMPC on Ceres").
+  bool warm_start_shift_states = true;
 };
 
 }  // namespace obsloc
