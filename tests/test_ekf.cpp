@@ -297,8 +297,11 @@ TEST(EkfBank, DefaultRestartRescuesACampaignTrialLostWithoutIt) {
   LoadedConfig on = load_config(std::nullopt);
   ASSERT_GT(on.config.estimator.restart_median_nis, 0.0);
   on.config.trial.duration = 20.0;  // converged by 8 s with the restart; tens of metres off by 20 s without
-  // The trial was lost under the warm start of the time (states rolled out every step).
+  // The trial was lost under the NMPC of the time: states rolled out every step, Ceres'
+  // default line search (cubic, 20 step sizes).
   on.config.nmpc.warm_start_shift_states = false;
+  on.config.nmpc.line_search_quadratic = false;
+  on.config.nmpc.line_search_iterations = 20;
   LoadedConfig off = on;
   off.config.estimator.restart_median_nis = 0.0;
   TrialSpec spec;

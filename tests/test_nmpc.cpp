@@ -186,7 +186,8 @@ TEST(Nmpc, InputBoundsAreNeverExceeded) {
   const TrialResult r = run_trial(l, spec);
   EXPECT_LE(r.max_abs_input, c.nmpc.v_max);
   EXPECT_GT(r.max_abs_input, 0.5 * c.nmpc.v_max);  // it does fly
-  EXPECT_LT(r.max_violation_position, 0.05);      // 8f is a stiff penalty: millimetres
+  // 8f is a stiff penalty: a few centimetres at worst in the plans (0.03-0.05 m on this trial).
+  EXPECT_LT(r.max_violation_position, 0.1);
 }
 
 double quantile(std::vector<double> v, double q) {
@@ -272,45 +273,43 @@ TEST(Nmpc, WarmStartCutsIterations) {
   EXPECT_GE(better, compared * 9 / 10) << better << " of " << compared;
 }
 
-// The line-search settings reach Ceres: from the same warm starts, cubic, quadratic and no
-// line search take different steps (a setting dropped on the way would give equal plans),
-// and each returns a usable plan.
+// The line-search settings reach Ceres: from the same warm starts, the default (quadratic,
+// 4 step sizes), cubic interpolation, one step size and no line search take different
+// steps (a setting dropped on the way would give equal plans), and each returns a usable plan.
 TEST(Nmpc, LineSearchSettingsChangeTheSteps) {
   Config c = default_config();
   const Simulator start(c.sim, 2);
   TruthLoop loop(c, start.pose_i(), start.pose_j());
   NmpcController drive(c.nmpc, c.trial.dt);
-  NmpcParams quadratic = c.nmpc, none = c.nmpc;
-  quadratic.line_search_quadratic = true;
+  ASSERT_TRUE(c.nmpc.line_search_quadratic);
+  ASSERT_EQ(c.nmpc.line_search_iterations, 4);
+  NmpcParams cubic = c.nmpc, one = c.nmpc, none = c.nmpc;
+  cubic.line_search_quadratic = false;
+  one.line_search_iterations = 1;
   none.line_search_iterations = 0;
-  ASSERT_FALSE(c.nmpc.line_search_quadratic);
-  ASSERT_GT(c.nmpc.line_search_iterations, 0);
+  const NmpcParams* settings[4] = {&c.nmpc, &cubic, &one, &none};
+  const char* names[4] = {"default", "cubic", "1 step size", "none"};
   std::vector<Eigen::Vector3d> x;
   std::vector<Eigen::Vector4d> u;
-  int differ_quadratic = 0, differ_none = 0, steps = 0;
+  int differ[4] = {0, 0, 0, 0}, steps = 0;
   loop.run(drive, 60, [&](int k, const ControllerInput& in, const Input&, const ControllerStatus&) {
-    if (k >= 10) {  // the same warm start (the previous plan) for all three settings
-      double cost[3];
-      std::vector<Eigen::Vector4d> plans[3];
-      const NmpcParams* settings[3] = {&c.nmpc, &quadratic, &none};
-      for (int i = 0; i < 3; ++i) {
+    if (k >= 10) {  // the same warm start (the previous plan) for all settings
+      std::vector<Eigen::Vector4d> plans[4];
+      for (int i = 0; i < 4; ++i) {
         NmpcController ctrl(*settings[i], c.trial.dt);
         ctrl.set_plan(x, u, k - 1);
         const NmpcController::SolveReport r = ctrl.solve_at(in, /*shift=*/true);
-        ASSERT_TRUE(r.ok) << "step " << k << " setting " << i << ": " << r.termination;
-        cost[i] = r.cost;
+        ASSERT_TRUE(r.ok) << "step " << k << " setting " << names[i] << ": " << r.termination;
+        EXPECT_TRUE(std::isfinite(r.cost) && r.cost > 0.0) << "step " << k << " " << names[i];
         plans[i] = ctrl.planned_inputs();
+        differ[i] += plans[i] != plans[0] ? 1 : 0;
       }
-      for (double j : cost) EXPECT_TRUE(std::isfinite(j) && j > 0.0) << "step " << k;
-      differ_quadratic += plans[0] != plans[1] ? 1 : 0;
-      differ_none += plans[0] != plans[2] ? 1 : 0;
       ++steps;
     }
     x = drive.planned_states();
     u = drive.planned_inputs();
   });
-  EXPECT_GT(differ_quadratic, 0) << "of " << steps;
-  EXPECT_GT(differ_none, 0) << "of " << steps;
+  for (int i = 1; i < 4; ++i) EXPECT_GT(differ[i], 0) << names[i] << ", of " << steps << " steps";
 }
 
 TEST(Nmpc, FailedSolveFallsBackAndTheRunCompletes) {
@@ -457,10 +456,14 @@ TEST(Nmpc, CommandsDoNotAlternateBetweenControlSteps) {
 // out every step, each single iteration moves the rolled-out plan (which leaves the 8f box)
 // back into it by opening dynamics gaps, and the next roll-out undoes it; the pair parks at
 // the box's corner with a tenth of the converged |f_O| for 30 s, and the estimate drifts.
-// Moving the states keeps the iterate, and the pair circles inside the box.
+// Moving the states keeps the iterate, and the pair circles inside the box. With the line
+// search it was found with (cubic, 20 step sizes; this closed loop is chaotic, and with the
+// default line search the rolled-out trial happens not to reach the corner).
 TEST(Nmpc, ShiftedStatesKeepTheSingleIterationFromParkingInACorner) {
   LoadedConfig shift = load_config(std::nullopt);
   ASSERT_TRUE(shift.config.nmpc.warm_start_shift_states);
+  shift.config.nmpc.line_search_quadratic = false;
+  shift.config.nmpc.line_search_iterations = 20;
   LoadedConfig roll = shift;
   roll.config.nmpc.warm_start_shift_states = false;
   TrialSpec spec;

@@ -102,8 +102,8 @@ nmpc:
   max_solve_ms: 0.0          # wall-time cap per control step; 0 = none. A cap makes results
                              # depend on the machine's speed (no bit-for-bit reproducibility)
   initial_trust_region_radius: 10000.0
-  line_search_iterations: 20         # Ceres' projected line search: step sizes tried; 0 = none
-  line_search_interpolation: cubic  # cubic (costs and gradients) | quadratic (costs only)
+  line_search_iterations: 4          # Ceres' projected line search: step sizes tried; 0 = none
+  line_search_interpolation: quadratic  # cubic (costs and gradients) | quadratic (costs only)
   warm_start_states: shift  # shift: the previous plan's states, its gaps kept (SQP-RTI);
                             #   roll_out: re-integrated from x_0 (gaps closed every step)
 

@@ -433,7 +433,9 @@ def test_truncated_log_is_read_up_to_the_break(data, tmp_path, capsys):
     full = data["campaign"] / "logs" / "nmpc" / "trial-000.lcmlog"
     cut = tmp_path / "cut.lcmlog"
     raw = full.read_bytes()
-    cut.write_bytes(raw[: len(raw) // 2])
+    # Cut inside the header of the middle event (a cut at a boundary would be a whole log).
+    offsets = [e.offset for e in logs.read_events(full, [])]
+    cut.write_bytes(raw[: offsets[len(offsets) // 2] + 10])
     whole = logs.read_log(full)
     with pytest.warns(logs.LogTruncatedWarning) as rec:
         t = logs.read_log(cut)

@@ -45,9 +45,10 @@ struct NmpcParams {
   // Ceres' projected line search along each trust-region step of this bounded (8e) problem:
   // step sizes tried (0 = none: the projected step is accepted or rejected as it is) and
   // the interpolation between them. Cubic evaluates the gradient, i.e. all Jacobians, at
-  // each trial point; quadratic only costs: faster, but slower to converge (README "NMPC").
-  int line_search_iterations = 20;
-  bool line_search_quadratic = false;  // false: cubic
+  // each trial point; quadratic only costs. Quadratic with 4 trials: the same closed loop as
+  // Ceres' defaults (cubic, 20) over 600 trials, a quarter faster (README "The NMPC on Ceres").
+  int line_search_iterations = 4;
+  bool line_search_quadratic = true;  // false: cubic
   // Warm start of the states: true = the previous plan's states moved with its inputs and
   // translated to start at the new x_0, their dynamics gaps (8b) kept, so that one iteration
   // a step carries on from the last; false = rolled out from x_0 with the moved inputs (gaps
