@@ -7,6 +7,17 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 tools/setup.sh
 out="${1:-runs/paper}"
-build/bin/obsloc campaign --out "$out" --trials 30 --jobs "$(nproc)"
+campaign() { build/bin/obsloc campaign --out "$out" --trials 30 --jobs "$(nproc)"; }
+# A campaign left by an older obsloc (other defaults) is kept aside, not overwritten.
+errors="$(mktemp)"
+trap 'rm -f "$errors"' EXIT
+if ! campaign 2> >(tee "$errors" >&2); then
+  sleep 0.2  # let tee finish writing
+  grep -q "holds a campaign of another set-up" "$errors" || exit 1
+  prev="$out.prev-$(date +%Y%m%d-%H%M%S)"
+  mv "$out" "$prev"
+  echo "main: $out held a campaign of another set-up; kept it as $prev, running afresh" >&2
+  campaign
+fi
 tools/obsloc-plot "$out"
 echo "main: results in $out (summary.csv, campaign.json), figures and report in $out/figures"

@@ -31,7 +31,7 @@ using obsloc::percentile;
 
 struct HorizonResult {
   int horizon = 0;
-  std::vector<double> solve_ms, iterations, gap;
+  std::vector<double> solve_ms, iterations, gap, gap_observability;
   std::vector<obsloc::State> x0;  // saturated initial states, for the CasADi replay
   double trial_wall_s = 0.0;
   double breakdown[4] = {0, 0, 0, 0};  // preprocessor, residual, jacobian, linear solver (ms)
@@ -81,6 +81,11 @@ HorizonResult closed_loop(Config cfg, int horizon, std::uint64_t seed, int steps
       const auto best = converged.solve_at(in, /*shift=*/true);
       conv_time += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (best.ok && best.cost > 0.0) out.gap.push_back(status.cost / best.cost - 1.0);
+      // J_O alone: the capped plan's dynamics gaps (8b penalty) are in J, not in J_O.
+      const double jo_best = converged.plan_observability_cost();
+      if (best.ok && jo_best > 0.0) {
+        out.gap_observability.push_back(status.cost_observability / jo_best - 1.0);
+      }
     }
     const obsloc::Measurements m = sim.step(u);
     estimator->predict(m.velocities, cfg.trial.dt);
@@ -176,15 +181,16 @@ int main(int argc, char** argv) {
   report["duration_s"] = duration;
   std::printf("obsloc_bench: seed %llu, %.0f s closed loop, one core, %d iteration(s) a step\n\n",
               static_cast<unsigned long long>(seed), duration, cfg.nmpc.max_iterations);
-  std::printf("|   N | solve median ms | p90 ms | p99 ms | max ms | iterations/step | cost gap median (p90) | trial wall s | pre/res/jac/lin ms |\n");
-  std::printf("|----:|----------------:|-------:|-------:|-------:|----------------:|----------------------:|-------------:|:-------------------|\n");
+  std::printf("|   N | solve median ms | p90 ms | p99 ms | max ms | iterations/step | cost gap median (p90) | J_O gap median (p90) | trial wall s | pre/res/jac/lin ms |\n");
+  std::printf("|----:|----------------:|-------:|-------:|-------:|----------------:|----------------------:|---------------------:|-------------:|:-------------------|\n");
   HorizonResult n50;
   for (int n : horizons) {
     HorizonResult h = closed_loop(cfg, n, seed, steps, gap_every, converged_iterations);
     const double it = std::accumulate(h.iterations.begin(), h.iterations.end(), 0.0) / h.iterations.size();
-    std::printf("| %3d | %15.3f | %6.3f | %6.3f | %6.2f | %15.2f | %10.3g (%8.3g) | %12.2f | %.3f/%.3f/%.3f/%.3f |\n", n,
+    std::printf("| %3d | %15.3f | %6.3f | %6.3f | %6.2f | %15.2f | %10.3g (%8.3g) | %9.3g (%8.3g) | %12.2f | %.3f/%.3f/%.3f/%.3f |\n", n,
                 percentile(h.solve_ms, 0.5), percentile(h.solve_ms, 0.9), percentile(h.solve_ms, 0.99),
                 percentile(h.solve_ms, 1.0), it, percentile(h.gap, 0.5), percentile(h.gap, 0.9),
+                percentile(h.gap_observability, 0.5), percentile(h.gap_observability, 0.9),
                 h.trial_wall_s, h.breakdown[0], h.breakdown[1], h.breakdown[2], h.breakdown[3]);
     std::fflush(stdout);
     nlohmann::ordered_json j;
@@ -193,6 +199,8 @@ int main(int argc, char** argv) {
                      {"p99", percentile(h.solve_ms, 0.99)}, {"max", percentile(h.solve_ms, 1.0)}};
     j["iterations_per_step"] = it;
     j["cost_gap"] = {{"median", percentile(h.gap, 0.5)}, {"p90", percentile(h.gap, 0.9)}};
+    j["observability_cost_gap"] = {{"median", percentile(h.gap_observability, 0.5)},
+                                   {"p90", percentile(h.gap_observability, 0.9)}};
     j["trial_wall_s"] = h.trial_wall_s;
     report["horizons"].push_back(j);
     if (n == 50) n50 = std::move(h);
