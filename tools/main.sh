@@ -11,8 +11,8 @@ campaign() { build/bin/obsloc campaign --out "$out" --trials 30 --jobs "$(nproc)
 # A campaign left by an older obsloc (other defaults) is kept aside, not overwritten.
 errors="$(mktemp)"
 trap 'rm -f "$errors"' EXIT
-if ! campaign 2> >(tee "$errors" >&2); then
-  sleep 0.2  # let tee finish writing
+# stderr through tee (the pipeline waits for it; pipefail keeps the campaign's status)
+if ! { campaign 2>&1 1>&3 | tee "$errors" >&2; } 3>&1; then
   grep -q "holds a campaign of another set-up" "$errors" || exit 1
   prev="$out.prev-$(date +%Y%m%d-%H%M%S)"
   mv "$out" "$prev"

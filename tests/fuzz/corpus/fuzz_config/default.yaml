@@ -104,8 +104,8 @@ nmpc:
   initial_trust_region_radius: 10000.0
   line_search_iterations: 4          # Ceres' projected line search: step sizes tried; 0 = none
   line_search_interpolation: quadratic  # cubic (costs and gradients) | quadratic (costs only)
-  warm_start_states: shift  # shift: the previous plan's states, its gaps kept (SQP-RTI);
-                            #   roll_out: re-integrated from x_0 (gaps closed every step)
+  warm_start_states: shift  # shift: the previous plan's states, moved and translated to
+                            #   start at x_0, their gaps kept; roll_out: re-integrated from x_0
 
 task:
   scenario: localize      # localize (J_C = 0, section 4.2) | formation (section 4.3)
