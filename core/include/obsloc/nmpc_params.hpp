@@ -46,7 +46,8 @@ struct NmpcParams {
   // step sizes tried (0 = none: the projected step is accepted or rejected as it is) and
   // the interpolation between them. Cubic evaluates the gradient, i.e. all Jacobians, at
   // each trial point; quadratic only costs. Quadratic with 4 trials: the same closed loop as
-  // Ceres' defaults (cubic, 20) over 600 trials, a quarter faster (README "The NMPC on Ceres").
+  // Ceres' defaults (cubic, 20) over 600 trials, a third less solve time (README "The NMPC
+  // on Ceres").
   int line_search_iterations = 4;
   bool line_search_quadratic = true;  // false: cubic
   // Warm start of the states: true = the previous plan's states moved with its inputs and
