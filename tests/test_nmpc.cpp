@@ -413,9 +413,9 @@ TEST(Nmpc, WarmStartStatesAreThePreviousPlanMovedOrRolledOut) {
     EXPECT_EQ(s[0].head<2>(), in.estimate.head<2>());
     const double cs = std::cos(0.7), sn = std::sin(0.7);
     const Eigen::Vector2d f(cs * 1.0 - sn * 0.25 - 0.5, sn * 1.0 + cs * 0.25 + 0.5);
+    // Moved by one stage and translated to start at x_0 (x_1 of the old plan is now x_0).
+    const Eigen::Vector2d delta = in.estimate.head<2>() - x[1].head<2>();
     for (int k = 1; k <= n; ++k) {
-      // Moved by one stage and translated to start at x_0 (x_1 of the old plan is now x_0).
-      const Eigen::Vector2d delta = in.estimate.head<2>() - x[1].head<2>();
       const Eigen::Vector2d expected =
           shift ? (k < n ? Eigen::Vector2d(x[k + 1].head<2>() + delta)
                          : Eigen::Vector2d(x[n].head<2>() + delta + f * p.dt))
@@ -429,7 +429,7 @@ TEST(Nmpc, WarmStartStatesAreThePreviousPlanMovedOrRolledOut) {
 // Between two moves of the plan (every other control step: a stage is two) the states are
 // translated to the new x_0; kept where they were, the first stage would have to cover in
 // 0.02 s what the pair flew in 0.01 s, and the one iteration would answer with a jolt in
-// u_0 at every other step (measured: 0.22-0.27 m/s a step on campaign trials, vs 0.04).
+// u_0 at every other step (measured: 0.22-0.27 m/s a step on campaign trials, vs 0.03).
 TEST(Nmpc, CommandsDoNotAlternateBetweenControlSteps) {
   const Config c = default_config();
   const Pose starts[3][2] = {{pose(0, 0, 0), pose(2.5, -1.5, 0.8)},
