@@ -18,7 +18,7 @@ set(OBSLOC_VENV "${CMAKE_SOURCE_DIR}/.venv" CACHE PATH "Project venv holding the
 add_library(obsloc_warnings INTERFACE)
 target_compile_options(obsloc_warnings INTERFACE -Wall -Wextra -Wpedantic
   $<$<BOOL:${OBSLOC_WERROR}>:-Werror>)
-option(OBSLOC_FUZZ "Build the libFuzzer targets in tests/fuzz (clang; see tools/fuzz.sh)" OFF)
+option(OBSLOC_FUZZ "Build the libFuzzer targets in tests/fuzz (clang; see tools/scripts/fuzz.sh)" OFF)
 if(OBSLOC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

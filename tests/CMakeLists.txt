@@ -4,11 +4,14 @@ add_subdirectory(fuzz)
 # Every tests/test_*.cpp is part of the GoogleTest suite.
 file(GLOB OBSLOC_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(obsloc_tests ${OBSLOC_TEST_SOURCES})
-target_link_libraries(obsloc_tests PRIVATE obsloc_core obsloc_fuzz_targets GTest::gtest_main
+target_link_libraries(obsloc_tests PRIVATE obsloc_app obsloc_fuzz_targets GTest::gtest_main
   GTest::gmock fmt::fmt obsloc_allocator obsloc_warnings)
 target_compile_definitions(obsloc_tests PRIVATE
   OBSLOC_CLI="$<TARGET_FILE:obsloc>"
   OBSLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# White-box tests of the NMPC residuals (test_nmpc.cpp) read control's private header.
+target_include_directories(obsloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/core/control/src)
+target_link_libraries(obsloc_tests PRIVATE Ceres::ceres)
 add_dependencies(obsloc_tests obsloc)
 gtest_discover_tests(obsloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 

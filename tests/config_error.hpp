@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "obsloc/config.hpp"
+#include "obsloc/io/config.hpp"
 
 namespace obsloc {
 

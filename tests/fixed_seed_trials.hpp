@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "obsloc/config.hpp"
-#include "obsloc/trial.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/app/trial.hpp"
 
 namespace obsloc {
 

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "obsloc/config.hpp"
+#include "obsloc/io/config.hpp"
 
 namespace obsloc {
 namespace {

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "obsloc/event_log.hpp"
-#include "obsloc/flight_log.hpp"
-#include "obsloc/messages.hpp"
+#include "obsloc/io/event_log.hpp"
+#include "obsloc/io/flight_log.hpp"
+#include "obsloc/io/messages.hpp"
 
 namespace obsloc {
 namespace {

@@ -8,11 +8,11 @@
 
 #include <lcm/lcm-cpp.hpp>
 
-#include "obsloc/config.hpp"
-#include "obsloc/estimator_runner.hpp"
-#include "obsloc/flight_log.hpp"
-#include "obsloc/live_nodes.hpp"
-#include "obsloc/messages.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/app/estimator_runner.hpp"
+#include "obsloc/io/flight_log.hpp"
+#include "obsloc/app/live_nodes.hpp"
+#include "obsloc/io/messages.hpp"
 
 namespace obsloc {
 namespace {
@@ -37,7 +37,7 @@ TEST(BadInputMessages, InvalidReasonNamesImpossibleValues) {
 
 class Collect {
  public:
-  // The plain-function API, like the nodes (core/src/live_nodes.cpp, subscribe_raw: GCC's
+  // The plain-function API, like the nodes (core/app/src/live_nodes.cpp, subscribe_raw: GCC's
   // -fsanitize=vptr mis-instruments LCM's pointer-to-member handler calls).
   explicit Collect(lcm::LCM& lcm) { lcm.subscribeFunction("RELATIVE_ESTIMATE", &Collect::on, this); }
   std::vector<relative_estimate_t> got;

@@ -6,13 +6,13 @@
 #include <cmath>
 
 #include "fixed_seed_trials.hpp"
-#include "obsloc/angles.hpp"
-#include "obsloc/bias_ekf.hpp"
-#include "obsloc/config.hpp"
-#include "obsloc/ekf.hpp"
-#include "obsloc/random_controller.hpp"
-#include "obsloc/simulator.hpp"
-#include "obsloc/trial.hpp"
+#include "obsloc/model/angles.hpp"
+#include "obsloc/estimation/bias_ekf.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/estimation/ekf.hpp"
+#include "obsloc/control/random_controller.hpp"
+#include "obsloc/sim/simulator.hpp"
+#include "obsloc/app/trial.hpp"
 
 namespace obsloc {
 namespace {

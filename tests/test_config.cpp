@@ -3,7 +3,7 @@
 #include <gmock/gmock.h>
 
 #include "config_error.hpp"
-#include "obsloc/config.hpp"
+#include "obsloc/io/config.hpp"
 
 namespace obsloc {
 namespace {

@@ -8,10 +8,10 @@
 #include <sstream>
 #include <string>
 
-#include "obsloc/config.hpp"
-#include "obsloc/flight_log.hpp"
-#include "obsloc/replay.hpp"
-#include "obsloc/rng.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/io/flight_log.hpp"
+#include "obsloc/app/replay.hpp"
+#include "obsloc/model/rng.hpp"
 
 namespace obsloc {
 namespace {

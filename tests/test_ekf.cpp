@@ -6,13 +6,13 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
-#include "obsloc/angles.hpp"
-#include "obsloc/config.hpp"
-#include "obsloc/ekf.hpp"
-#include "obsloc/ekf_bank.hpp"
-#include "obsloc/random_controller.hpp"
-#include "obsloc/simulator.hpp"
-#include "obsloc/trial.hpp"
+#include "obsloc/model/angles.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/estimation/ekf.hpp"
+#include "obsloc/estimation/ekf_bank.hpp"
+#include "obsloc/control/random_controller.hpp"
+#include "obsloc/sim/simulator.hpp"
+#include "obsloc/app/trial.hpp"
 
 namespace obsloc {
 namespace {
@@ -291,7 +291,7 @@ TEST(EkfBank, GatedRangesOfAnNlosBurstDoNotRestartIt) {
 // projected steps) while the filter drifts off with a shrinking covariance, and the pair
 // flies apart (40 and 95 m RMSE). The default restart fires and the trial converges. Pinned
 // by its trial seed: if a change elsewhere stops this trial from being lost without the
-// restart, find another with `tools/obsloc-compare` on a default vs `restart_median_nis: 0`
+// restart, find another with `tools/scripts/obsloc-compare` on a default vs `restart_median_nis: 0`
 // campaign (README "Deviations": 2 of 600 trials).
 TEST(EkfBank, DefaultRestartRescuesACampaignTrialLostWithoutIt) {
   LoadedConfig on = load_config(std::nullopt);

@@ -11,9 +11,9 @@
 
 #include "fixed_seed_trials.hpp"
 #include "config_error.hpp"
-#include "obsloc/config.hpp"
-#include "obsloc/simulator.hpp"
-#include "obsloc/trial.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/sim/simulator.hpp"
+#include "obsloc/app/trial.hpp"
 
 namespace obsloc {
 namespace {

@@ -12,10 +12,10 @@
 #include <vector>
 
 #include "fixed_seed_trials.hpp"
-#include "obsloc/config.hpp"
-#include "obsloc/fusion_horizon.hpp"
-#include "obsloc/simulator.hpp"
-#include "obsloc/trial.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/estimation/fusion_horizon.hpp"
+#include "obsloc/sim/simulator.hpp"
+#include "obsloc/app/trial.hpp"
 
 namespace obsloc {
 namespace {

@@ -10,11 +10,11 @@
 
 #include <lcm/lcm-cpp.hpp>
 
-#include "obsloc/config.hpp"
-#include "obsloc/flight_log.hpp"
-#include "obsloc/live_nodes.hpp"
-#include "obsloc/messages.hpp"
-#include "obsloc/trial.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/io/flight_log.hpp"
+#include "obsloc/app/live_nodes.hpp"
+#include "obsloc/io/messages.hpp"
+#include "obsloc/app/trial.hpp"
 
 namespace obsloc {
 namespace {
@@ -25,7 +25,7 @@ using namespace std::chrono_literals;
 class Recorder {
  public:
   Recorder(lcm::LCM& lcm, const std::vector<std::string>& channels) {
-    // The plain-function API, like the nodes (core/src/live_nodes.cpp, subscribe_raw: GCC's
+    // The plain-function API, like the nodes (core/app/src/live_nodes.cpp, subscribe_raw: GCC's
     // -fsanitize=vptr mis-instruments LCM's pointer-to-member handler calls).
     const auto on = [](const lcm::ReceiveBuffer* rbuf, const std::string& channel, Recorder* self) {
       self->on(rbuf, channel);

@@ -4,9 +4,9 @@
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
-#include "obsloc/observability.hpp"
-#include "obsloc/relative_model.hpp"
-#include "obsloc/rng.hpp"
+#include "obsloc/model/observability.hpp"
+#include "obsloc/model/relative_model.hpp"
+#include "obsloc/model/rng.hpp"
 
 namespace obsloc {
 namespace {

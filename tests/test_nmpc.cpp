@@ -5,14 +5,14 @@
 #include <limits>
 
 
-#include "obsloc/config.hpp"
-#include "obsloc/nmpc.hpp"
-#include "obsloc/nmpc_costs.hpp"
-#include "obsloc/observability.hpp"
-#include "obsloc/random_controller.hpp"
-#include "obsloc/simulator.hpp"
-#include "obsloc/task.hpp"
-#include "obsloc/trial.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/control/nmpc.hpp"
+#include "nmpc_costs.hpp"
+#include "obsloc/model/observability.hpp"
+#include "obsloc/control/random_controller.hpp"
+#include "obsloc/sim/simulator.hpp"
+#include "obsloc/control/task.hpp"
+#include "obsloc/app/trial.hpp"
 
 namespace obsloc {
 namespace {

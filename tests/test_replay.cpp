@@ -10,12 +10,12 @@
 
 #include <lcm/lcm-cpp.hpp>
 
-#include "obsloc/config.hpp"
-#include "obsloc/estimator_runner.hpp"
-#include "obsloc/flight_log.hpp"
-#include "obsloc/messages.hpp"
-#include "obsloc/replay.hpp"
-#include "obsloc/trial.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/app/estimator_runner.hpp"
+#include "obsloc/io/flight_log.hpp"
+#include "obsloc/io/messages.hpp"
+#include "obsloc/app/replay.hpp"
+#include "obsloc/app/trial.hpp"
 
 namespace obsloc {
 namespace {

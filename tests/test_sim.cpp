@@ -3,12 +3,12 @@
 
 #include <cmath>
 
-#include "obsloc/angles.hpp"
-#include "obsloc/config.hpp"
-#include "obsloc/metrics.hpp"
-#include "obsloc/random_controller.hpp"
-#include "obsloc/relative_model.hpp"
-#include "obsloc/simulator.hpp"
+#include "obsloc/model/angles.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/sim/metrics.hpp"
+#include "obsloc/control/random_controller.hpp"
+#include "obsloc/model/relative_model.hpp"
+#include "obsloc/sim/simulator.hpp"
 
 namespace obsloc {
 namespace {

@@ -1,4 +1,4 @@
-# With odometry-bias states in the EKF (ekf.bias_states; core/include/obsloc/bias_ekf.hpp).
+# With odometry-bias states in the EKF (ekf.bias_states; core/estimation/include/obsloc/estimation/bias_ekf.hpp).
 # Constant odometry biases: 0.2 m/s per axis (opposite on the two robots) and
 # 0.02 rad/s on robot j's yaw rate.
 faults:

@@ -20,7 +20,7 @@ sim:
   init_position_half_width: 3.0  # m, initial world x, y of each robot uniform in [-w, w]
   init_yaw_half_width: 3.0       # rad, initial world yaw of each robot uniform in [-w, w]
 
-faults:  # sensor faults the simulator injects (core/include/obsloc/faults.hpp); all off
+faults:  # sensor faults the simulator injects (core/sim/include/obsloc/sim/faults.hpp); all off
   # A lower range rate is sim.range_period_steps (10-50 Hz = 10..2 steps at dt 0.01 s).
   # Durations and delays must be whole numbers of trial.dt steps.
   dropout_probability: 0.0       # each range is lost independently with this probability, [0, 1]
@@ -43,7 +43,7 @@ ekf:
   gating: false        # Mahalanobis gate on ranges (off in the paper)
   gate_chi2: 10.83     # NIS threshold: chi-square(1) at 99.9 %
   bias_states: false   # add the odometry biases' effect on the relative motion, [b_x, b_y,
-                       #   b_psi] in i's frame, as states (core/include/obsloc/bias_ekf.hpp)
+                       #   b_psi] in i's frame, as states (core/estimation/include/obsloc/estimation/bias_ekf.hpp)
   bias_velocity_std: 0.1        # m/s, their prior std (velocity part)
   bias_yaw_rate_std: 0.01       # rad/s (yaw-rate part)
   bias_velocity_walk_std: 0.01  # m/s per sqrt(s): random walk, how fast they may drift

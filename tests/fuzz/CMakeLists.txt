@@ -1,7 +1,7 @@
 # Fuzz targets (docs: README "Robustness tooling").
 #  - obsloc_fuzz_targets: the targets' functions, linked into obsloc_tests, which runs them on
 #    the committed corpus/ and regressions/ inputs (tests/test_fuzz_inputs.cpp): every build.
-#  - fuzz_<name>: libFuzzer executables, only with -DOBSLOC_FUZZ=ON (clang; tools/fuzz.sh).
+#  - fuzz_<name>: libFuzzer executables, only with -DOBSLOC_FUZZ=ON (clang; tools/scripts/fuzz.sh).
 
 # "Every obsloc LCM type": the list is made from lcmtypes/*.lcm, so a new type is fuzzed too.
 file(GLOB OBSLOC_FUZZ_LCM_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/lcmtypes/*.lcm)
@@ -22,21 +22,25 @@ set(OBSLOC_FUZZ_NAMES config flight_csv lcm_decode)
 add_library(obsloc_fuzz_targets STATIC fuzz_config.cpp fuzz_flight_csv.cpp fuzz_lcm_decode.cpp)
 target_include_directories(obsloc_fuzz_targets PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                            PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
-target_link_libraries(obsloc_fuzz_targets PUBLIC obsloc_core PRIVATE obsloc_warnings)
+target_link_libraries(obsloc_fuzz_targets PUBLIC obsloc_io PRIVATE obsloc_warnings)
 
 if(OBSLOC_FUZZ)
   # Only the core sources the targets reach (config, flight log, messages and what they call;
   # a missing one is a link error of the fuzz build): the NMPC, EKF and observability sources
   # are Ceres-heavy and would take most of the fuzz build's time.
-  set(OBSLOC_FUZZ_CORE_SOURCES config event_log faults flight_log messages simulator rng task)
-  list(TRANSFORM OBSLOC_FUZZ_CORE_SOURCES PREPEND ${CMAKE_SOURCE_DIR}/core/src/)
+  set(OBSLOC_FUZZ_CORE_SOURCES io/src/config io/src/event_log io/src/flight_log io/src/messages
+      sim/src/faults sim/src/simulator model/src/rng control/src/task)
+  list(TRANSFORM OBSLOC_FUZZ_CORE_SOURCES PREPEND ${CMAKE_SOURCE_DIR}/core/)
   list(TRANSFORM OBSLOC_FUZZ_CORE_SOURCES APPEND .cpp)
   add_library(obsloc_fuzz_core STATIC ${OBSLOC_FUZZ_CORE_SOURCES}
-              ${CMAKE_BINARY_DIR}/core/default_config.cpp)
-  target_include_directories(obsloc_fuzz_core PUBLIC ${CMAKE_SOURCE_DIR}/core/include
-                             ${CMAKE_BINARY_DIR}/core/include)
+              ${CMAKE_BINARY_DIR}/core/io/default_config.cpp)
+  foreach(layer model estimation control sim io)
+    target_include_directories(obsloc_fuzz_core PUBLIC ${CMAKE_SOURCE_DIR}/core/${layer}/include)
+  endforeach()
+  target_include_directories(obsloc_fuzz_core SYSTEM PUBLIC
+    $<TARGET_PROPERTY:Ceres::ceres,INTERFACE_INCLUDE_DIRECTORIES>)
   target_link_libraries(obsloc_fuzz_core
-    PUBLIC Eigen3::Eigen Ceres::ceres nlohmann_json::nlohmann_json obsloc_lcmtypes
+    PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json obsloc_lcmtypes
     PRIVATE yaml-cpp fmt::fmt obsloc_warnings)
   foreach(name ${OBSLOC_FUZZ_NAMES})
     add_executable(fuzz_${name} fuzz_${name}.cpp)

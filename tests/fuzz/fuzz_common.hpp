@@ -1,5 +1,5 @@
 // Shared by the fuzz targets. Each target is a function obsloc_fuzz::<name>(data, size); built
-// with OBSLOC_FUZZ_LIBFUZZER it is also a libFuzzer entry point (tools/fuzz.sh), and
+// with OBSLOC_FUZZ_LIBFUZZER it is also a libFuzzer entry point (tools/scripts/fuzz.sh), and
 // obsloc_tests runs the same function on the committed corpus and regression inputs
 // (tests/test_fuzz_inputs.cpp), so a fixed crash stays fixed without clang.
 #pragma once

@@ -1,4 +1,4 @@
-// libFuzzer target: the YAML configuration loader (core/src/config.cpp). Any text must load or
+// libFuzzer target: the YAML configuration loader (core/io/src/config.cpp). Any text must load or
 // throw ConfigError (which names file, line, key and value); a loaded configuration's merged
 // YAML must load again to the very same YAML.
 #include <cstddef>
@@ -7,7 +7,7 @@
 #include <string>
 
 #include "fuzz_common.hpp"
-#include "obsloc/config.hpp"
+#include "obsloc/io/config.hpp"
 
 void obsloc_fuzz::config(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

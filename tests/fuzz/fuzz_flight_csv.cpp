@@ -1,4 +1,4 @@
-// libFuzzer target: the flight-CSV reader (core/src/flight_log.cpp, docs/flight-csv.md), strict
+// libFuzzer target: the flight-CSV reader (core/io/src/flight_log.cpp, docs/flight-csv.md), strict
 // and lenient. Any text must read or throw FlightLogError. What is read must hold the reader's
 // promises (strictly increasing times, finite values, no negative range) and survive
 // write_flight_csv() + a strict re-read unchanged.
@@ -11,7 +11,7 @@
 #include <string>
 
 #include "fuzz_common.hpp"
-#include "obsloc/flight_log.hpp"
+#include "obsloc/io/flight_log.hpp"
 
 namespace {
 

@@ -1,0 +1,13 @@
+# obsloc_app: what runs the layers below: the in-process trial, campaigns, replay of
+# recordings, the estimator on a message clock, the live nodes, the controller factory.
+configure_file(include/obsloc/app/version.hpp.in
+  ${CMAKE_CURRENT_BINARY_DIR}/include/obsloc/app/version.hpp @ONLY)
+add_library(obsloc_app STATIC
+  src/campaign.cpp
+  src/controller_factory.cpp
+  src/estimator_runner.cpp
+  src/live_nodes.cpp
+  src/replay.cpp
+  src/trial.cpp)
+target_include_directories(obsloc_app PUBLIC include ${CMAKE_CURRENT_BINARY_DIR}/include)
+target_link_libraries(obsloc_app PUBLIC obsloc_io PRIVATE fmt::fmt obsloc_warnings)

@@ -1,0 +1,58 @@
+// A Monte Carlo campaign: paired trials of several controllers, run in parallel,
+// resumable after an interruption, and shardable across machines.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "obsloc/io/config.hpp"
+
+namespace obsloc {
+
+struct CampaignSpec {
+  std::string out_dir;
+  std::vector<std::string> controllers{"nmpc", "random"};
+  int trials = 30;
+  std::uint64_t seed = 1;
+  int jobs = 0;           // 0: one per core
+  int shard_index = 1;    // K of K/N, 1-based
+  int shard_count = 1;    // N of K/N
+  bool force = false;     // accept an existing DIR made with another set-up (wipes it)
+};
+
+// Trial k's seed: derived from the campaign seed and k alone, so that every controller
+// flies trial k with the same truth and noise whatever the job count, shard or order.
+std::uint64_t trial_seed(std::uint64_t campaign_seed, int trial);
+
+struct CampaignProgress {
+  int done = 0;         // trials finished in this run (skipped ones not counted)
+  int total = 0;        // trials this run has to do
+  int skipped = 0;      // finished in an earlier run
+  double elapsed_s = 0.0;
+  std::string last;     // e.g. "nmpc trial-007"
+};
+
+struct CampaignOutcome {
+  double wall_s = 0.0;
+  int ran = 0;
+  int skipped = 0;
+};
+
+// Runs (or resumes) the campaign into spec.out_dir. Throws std::runtime_error when DIR
+// was made with another configuration (unless force) or on I/O failure; every trial that
+// finished before a failure stays on disk.
+CampaignOutcome run_campaign(const LoadedConfig& config, const CampaignSpec& spec,
+                             const std::function<void(const CampaignProgress&)>& progress);
+
+// Joins shard directories into out_dir; refuses shards of different set-ups.
+void merge_campaigns(const std::string& out_dir, const std::vector<std::string>& shard_dirs);
+
+// Rewrites summary.csv and campaign.json of a campaign directory from its trial results.
+void write_campaign_summary(const std::string& dir, double wall_s);
+
+}  // namespace obsloc

@@ -1,0 +1,58 @@
+// One closed-loop trial: simulator -> measurements -> EKF -> controller -> commands, with
+// every message logged, and the trial's metrics.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "obsloc/io/config.hpp"
+#include "obsloc/sim/metrics.hpp"
+
+namespace obsloc {
+
+struct TrialSpec {
+  std::string controller = "random";  // "random" or "nmpc"
+  std::uint64_t seed = 1;
+  int trial_index = -1;               // index within a campaign (-1: a single sim)
+  std::string log_path;               // LCM event log ("" for none)
+  std::string lcm_url;                // also publish live ("" for none)
+  // The paper's example trial: robot i's yaw set to 0 and robot j's to this (rad).
+  std::optional<double> relative_yaw;
+};
+
+struct SolveStats {
+  double median = 0.0, p99 = 0.0, max = 0.0;  // ms
+};
+
+struct TrialResult {
+  std::string controller;
+  std::uint64_t seed = 0;
+  int trial_index = -1;
+  TrialMetrics metrics;
+  double min_distance = 0.0;    // m, smallest true horizontal distance ||p||
+  double max_abs_input = 0.0;   // m/s, largest commanded velocity component
+  std::optional<SolveStats> solve_ms;  // NMPC only
+  int solver_failures = 0;
+  long estimator_restarts = 0;  // the bank's restarts on inconsistent innovations
+  double max_violation_dynamics = 0.0;
+  double max_violation_d_safe = 0.0;
+  double max_violation_position = 0.0;
+  double iterations_mean = 0.0;       // NMPC solver iterations per step
+  std::optional<double> tracking_rmse_before;  // formation: ||p - p~|| RMSE before circle_start
+  std::optional<double> tracking_rmse_after;   // and after
+  double wall_s = 0.0;
+};
+
+// Runs one trial. Throws std::runtime_error on I/O failures (the log is then left as .part).
+TrialResult run_trial(const LoadedConfig& config, const TrialSpec& spec);
+
+// The JSON object of `obsloc sim --json` (nulls for what does not apply).
+nlohmann::ordered_json to_json(const TrialResult& r);
+
+// obsloc's version and git revision.
+std::string obsloc_version();
+
+}  // namespace obsloc

@@ -1,0 +1,405 @@
+// Campaign orchestration: the trial list, workers, resume, shards, summaries.
+#include "obsloc/app/campaign.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "obsloc/sim/metrics.hpp"
+#include "obsloc/model/rng.hpp"
+#include "obsloc/app/trial.hpp"
+
+namespace obsloc {
+namespace fs = std::filesystem;
+using ojson = nlohmann::ordered_json;
+
+namespace {
+
+constexpr const char* kSetupFile = "campaign-setup.json";
+
+std::string trial_name(int k) { return fmt::format("trial-{:03d}", k); }
+
+fs::path result_path(const fs::path& dir, const std::string& ctrl, int k) {
+  return dir / "results" / ctrl / (trial_name(k) + ".json");
+}
+fs::path log_path(const fs::path& dir, const std::string& ctrl, int k) {
+  return dir / "logs" / ctrl / (trial_name(k) + ".lcmlog");
+}
+
+// Writes a file under a temporary name and renames it into place. On failure (a full disk:
+// ENOSPC) the temporary file is removed and the error names it with the system's reason.
+void write_atomically(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (f == nullptr) {
+    throw std::runtime_error(
+        fmt::format("{}: cannot open for writing: {}", tmp.string(), std::strerror(errno)));
+  }
+  const bool written = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  int err = errno;
+  const bool flushed = written && std::fflush(f) == 0;
+  if (written && !flushed) err = errno;
+  const bool closed = std::fclose(f) == 0;
+  if (written && flushed && !closed) err = errno;
+  if (!written || !flushed || !closed) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw std::runtime_error(
+        fmt::format("{}: write failed: {}", tmp.string(), std::strerror(err)));
+  }
+  fs::rename(tmp, path);
+}
+
+std::string read_file(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(fmt::format("{}: cannot read", path.string()));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+ojson setup_json(const LoadedConfig& config, const CampaignSpec& spec) {
+  ojson j;
+  j["config_yaml"] = config.yaml;
+  j["seed"] = spec.seed;
+  j["trials"] = spec.trials;
+  j["controllers"] = spec.controllers;
+  return j;
+}
+
+ojson read_json(const fs::path& path) {
+  try {
+    return ojson::parse(read_file(path));
+  } catch (const ojson::parse_error& e) {
+    throw std::runtime_error(fmt::format("{}: not valid JSON: {}", path.string(), e.what()));
+  }
+}
+
+// What differs between two set-ups, for the refusal message.
+std::string setup_difference(const ojson& a, const ojson& b) {
+  for (const char* key : {"seed", "trials", "controllers"}) {
+    if (a.value(key, ojson()) != b.value(key, ojson())) {
+      return fmt::format("'{}' is {} there, {} here", key, a.value(key, ojson()).dump(),
+                         b.value(key, ojson()).dump());
+    }
+  }
+  std::istringstream sa(a.value("config_yaml", std::string())),
+      sb(b.value("config_yaml", std::string()));
+  std::string la, lb;
+  while (true) {
+    const bool ga = static_cast<bool>(std::getline(sa, la));
+    const bool gb = static_cast<bool>(std::getline(sb, lb));
+    if (!ga && !gb) break;
+    if (la != lb || ga != gb) return fmt::format("config line '{}' there, '{}' here", la, lb);
+  }
+  return "";
+}
+
+struct Job {
+  std::string controller;
+  int trial;
+};
+
+// Flattens {"a": {"b": 1}} into {"a_b": 1}, keeping the order.
+void flatten(const ojson& j, const std::string& prefix, ojson& out) {
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string key = prefix.empty() ? it.key() : prefix + "_" + it.key();
+    if (it->is_object()) {
+      flatten(*it, key, out);
+    } else {
+      out[key] = *it;
+    }
+  }
+}
+
+std::string csv_cell(const ojson& v) {
+  if (v.is_null()) return "";
+  if (v.is_boolean()) return v.get<bool>() ? "1" : "0";
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_number_float()) return fmt::format("{}", v.get<double>());
+  return v.dump();
+}
+
+std::vector<std::pair<std::string, ojson>> read_results(const fs::path& dir) {
+  std::vector<std::pair<std::string, ojson>> rows;  // (sort key, result)
+  const fs::path results = dir / "results";
+  if (!fs::exists(results)) return rows;
+  for (const auto& ctrl : fs::directory_iterator(results)) {
+    if (!ctrl.is_directory()) continue;
+    for (const auto& f : fs::directory_iterator(ctrl.path())) {
+      if (f.path().extension() != ".json") continue;
+      const std::string key = ctrl.path().filename().string() + "/" + f.path().filename().string();
+      rows.emplace_back(key, read_json(f.path()));
+    }
+  }
+  std::sort(rows.begin(), rows.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  return rows;
+}
+
+double mean(const std::vector<double>& v) {
+  double sum = 0.0;
+  for (double x : v) sum += x;
+  return sum / static_cast<double>(v.size());
+}
+
+// Per-controller aggregates of the paper's metrics (section 4.2).
+ojson aggregate(const std::vector<const ojson*>& results) {
+  ojson agg;
+  agg["trials"] = results.size();
+  int all_converged = 0;
+  for (const ojson* r : results) all_converged += (*r)["converged"].get<bool>() ? 1 : 0;
+  agg["converged_all_axes"] = all_converged;
+  for (const char* a : {"x", "y", "psi"}) {
+    std::vector<double> t;
+    int never = 0;
+    double sq = 0.0;
+    for (const ojson* r : results) {
+      const ojson& tc = (*r)["t_conv"][a];
+      if (tc.is_null()) {
+        ++never;
+      } else {
+        t.push_back(tc.get<double>());
+      }
+      const double rm = (*r)["rmse_last5"][a].get<double>();
+      sq += rm * rm;
+    }
+    ojson ax;
+    // Convergence times over the trials that converged on this axis.
+    ax["t_conv_mean"] = t.empty() ? ojson() : ojson(mean(t));
+    ax["t_conv_median"] = t.empty() ? ojson() : ojson(percentile(t, 0.5));
+    ax["t_conv_max"] = t.empty() ? ojson() : ojson(*std::max_element(t.begin(), t.end()));
+    ax["never_converged"] = never;
+    // Every trial has the same number of samples in the window: pooled RMSE.
+    ax["rmse_last5_pooled"] = results.empty() ? ojson() : ojson(std::sqrt(sq / results.size()));
+    agg[a] = ax;
+  }
+  std::vector<double> med, p99, mx;
+  int failures = 0;
+  for (const ojson* r : results) {
+    const ojson& s = (*r)["solve_ms"];
+    if (!s["median"].is_null()) {
+      med.push_back(s["median"].get<double>());
+      p99.push_back(s["p99"].get<double>());
+      mx.push_back(s["max"].get<double>());
+    }
+    failures += (*r)["solver_failures"].get<int>();
+  }
+  ojson solve;
+  solve["median_of_trial_medians"] = med.empty() ? ojson() : ojson(percentile(med, 0.5));
+  solve["max_of_trial_p99"] = p99.empty() ? ojson() : ojson(*std::max_element(p99.begin(), p99.end()));
+  solve["max"] = mx.empty() ? ojson() : ojson(*std::max_element(mx.begin(), mx.end()));
+  agg["solve_ms"] = solve;
+  agg["solver_failures"] = failures;
+  return agg;
+}
+
+void prepare_directory(const fs::path& dir, const ojson& setup, bool force) {
+  const fs::path setup_path = dir / kSetupFile;
+  if (fs::exists(setup_path)) {
+    const ojson existing = read_json(setup_path);
+    const std::string diff = setup_difference(existing, setup);
+    if (!diff.empty()) {
+      if (!force) {
+        throw std::runtime_error(fmt::format(
+            "{}: this directory holds a campaign of another set-up ({}); use another --out, "
+            "or --force to discard its results",
+            dir.string(), diff));
+      }
+      fs::remove_all(dir / "results");
+      fs::remove_all(dir / "logs");
+      fs::remove(dir / "summary.csv");
+      fs::remove(dir / "campaign.json");
+    }
+  }
+  fs::create_directories(dir);
+  write_atomically(setup_path, setup.dump(2) + "\n");
+}
+
+}  // namespace
+
+CampaignOutcome run_campaign(const LoadedConfig& config, const CampaignSpec& spec,
+                             const std::function<void(const CampaignProgress&)>& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  if (spec.trials < 1) throw std::invalid_argument("--trials must be at least 1");
+  if (spec.shard_count < 1 || spec.shard_index < 1 || spec.shard_index > spec.shard_count) {
+    throw std::invalid_argument(
+        fmt::format("--shard {}/{}: K must be in 1..N", spec.shard_index, spec.shard_count));
+  }
+  const fs::path dir(spec.out_dir);
+  prepare_directory(dir, setup_json(config, spec), spec.force);
+
+  std::vector<Job> jobs;
+  int skipped = 0;
+  for (int k = 0; k < spec.trials; ++k) {
+    if (k % spec.shard_count != spec.shard_index - 1) continue;
+    for (const auto& c : spec.controllers) {
+      fs::create_directories(dir / "results" / c);
+      fs::create_directories(dir / "logs" / c);
+      if (fs::exists(result_path(dir, c, k)) && fs::exists(log_path(dir, c, k))) {
+        ++skipped;
+      } else {
+        jobs.push_back({c, k});
+      }
+    }
+  }
+
+  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+  const int n_workers =
+      std::max(1, std::min<int>(spec.jobs > 0 ? spec.jobs : static_cast<int>(hw),
+                                static_cast<int>(jobs.size())));
+  std::atomic<std::size_t> next{0};
+  std::atomic<bool> stop{false};
+  std::mutex mutex;
+  std::exception_ptr error;
+  CampaignProgress state;
+  state.total = static_cast<int>(jobs.size());
+  state.skipped = skipped;
+
+  auto worker = [&] {
+    while (!stop) {
+      const std::size_t i = next++;
+      if (i >= jobs.size()) return;
+      const Job& job = jobs[i];
+      try {
+        TrialSpec t;
+        t.controller = job.controller;
+        t.seed = trial_seed(spec.seed, job.trial);
+        t.trial_index = job.trial;
+        t.log_path = log_path(dir, job.controller, job.trial).string();
+        const TrialResult r = run_trial(config, t);
+        // The result goes last: a result file means the log is whole.
+        write_atomically(result_path(dir, job.controller, job.trial), to_json(r).dump(2) + "\n");
+        std::lock_guard<std::mutex> lock(mutex);
+        ++state.done;
+        state.elapsed_s =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        state.last = job.controller + " " + trial_name(job.trial);
+        if (progress) progress(state);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (!error) error = std::current_exception();
+        stop = true;
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int w = 1; w < n_workers; ++w) threads.emplace_back(worker);
+  worker();
+  for (auto& t : threads) t.join();
+  if (error) std::rethrow_exception(error);
+
+  CampaignOutcome outcome;
+  outcome.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  outcome.ran = static_cast<int>(jobs.size());
+  outcome.skipped = skipped;
+  write_campaign_summary(spec.out_dir, outcome.wall_s);
+  return outcome;
+}
+
+void write_campaign_summary(const std::string& dir_name, double wall_s) {
+  const fs::path dir(dir_name);
+  const ojson setup = read_json(dir / kSetupFile);
+  const auto rows = read_results(dir);
+
+  // summary.csv: controller, trial, seed, then the flattened sim --json numbers.
+  std::vector<std::string> columns{"controller", "trial", "seed"};
+  std::vector<ojson> flat;
+  for (const auto& row : rows) {
+    ojson f;
+    flatten(row.second, "", f);
+    for (auto it = f.begin(); it != f.end(); ++it) {
+      if (std::find(columns.begin(), columns.end(), it.key()) == columns.end()) {
+        columns.push_back(it.key());
+      }
+    }
+    flat.push_back(std::move(f));
+  }
+  std::string csv = fmt::format("{}\n", fmt::join(columns, ","));
+  for (const auto& f : flat) {
+    std::vector<std::string> cells;
+    for (const auto& c : columns) cells.push_back(f.contains(c) ? csv_cell(f[c]) : "");
+    csv += fmt::format("{}\n", fmt::join(cells, ","));
+  }
+  write_atomically(dir / "summary.csv", csv);
+
+  ojson campaign;
+  campaign["obsloc_version"] = obsloc_version();
+  campaign["seed"] = setup["seed"];
+  campaign["trials"] = setup["trials"];
+  campaign["controllers"] = setup["controllers"];
+  campaign["config_yaml"] = setup["config_yaml"];
+  std::map<std::string, std::vector<const ojson*>> by_controller;
+  double trial_wall = 0.0;
+  for (const auto& row : rows) {
+    by_controller[row.second["controller"].get<std::string>()].push_back(&row.second);
+    trial_wall += row.second["wall_s"].get<double>();
+  }
+  ojson aggregates = ojson::object();
+  for (const auto& c : setup["controllers"]) {
+    const std::string name = c.get<std::string>();
+    aggregates[name] = aggregate(by_controller[name]);
+  }
+  campaign["aggregates"] = aggregates;
+  campaign["trials_done"] = rows.size();
+  campaign["wall_s"] = wall_s;
+  campaign["trial_wall_s_sum"] = trial_wall;
+  write_atomically(dir / "campaign.json", campaign.dump(2) + "\n");
+}
+
+void merge_campaigns(const std::string& out_dir, const std::vector<std::string>& shard_dirs) {
+  if (shard_dirs.empty()) throw std::invalid_argument("merge: no shard directories given");
+  const fs::path out(out_dir);
+  ojson setup;
+  double wall = 0.0;
+  for (const auto& s : shard_dirs) {
+    const fs::path shard(s);
+    if (!fs::exists(shard / kSetupFile)) {
+      throw std::runtime_error(fmt::format("{}: not a campaign directory (no {})", s, kSetupFile));
+    }
+    const ojson this_setup = read_json(shard / kSetupFile);
+    if (setup.is_null()) {
+      setup = this_setup;
+      prepare_directory(out, setup, false);
+    } else {
+      const std::string diff = setup_difference(setup, this_setup);
+      if (!diff.empty()) {
+        throw std::runtime_error(fmt::format("merge: {} is a campaign of another set-up ({})", s, diff));
+      }
+    }
+    if (fs::exists(shard / "campaign.json")) wall = std::max(wall, read_json(shard / "campaign.json").value("wall_s", 0.0));
+    for (const char* sub : {"results", "logs"}) {
+      if (!fs::exists(shard / sub)) continue;
+      for (const auto& f : fs::recursive_directory_iterator(shard / sub)) {
+        if (!f.is_regular_file()) continue;
+        const std::string ext = f.path().extension().string();
+        if (ext != ".json" && ext != ".lcmlog") continue;  // no partial files
+        const fs::path target = out / fs::relative(f.path(), shard);
+        fs::create_directories(target.parent_path());
+        if (fs::equivalent(shard, out)) continue;
+        fs::copy_file(f.path(), target, fs::copy_options::overwrite_existing);
+      }
+    }
+  }
+  write_campaign_summary(out_dir, wall);
+}
+
+
+std::uint64_t trial_seed(std::uint64_t campaign_seed, int trial) {
+  return mix_seed(campaign_seed, 0x10000ull + static_cast<std::uint64_t>(trial));
+}
+
+}  // namespace obsloc

@@ -1,0 +1,605 @@
+// The live nodes: simulator, estimator and controller over LCM.
+#include "obsloc/app/live_nodes.hpp"
+
+#include <poll.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <lcm/lcm-cpp.hpp>
+
+#include "obsloc/app/controller_factory.hpp"
+#include "obsloc/io/messages.hpp"
+#include "obsloc/app/trial.hpp"
+
+namespace obsloc {
+namespace {
+
+using std::chrono::duration;
+using std::chrono::duration_cast;
+using std::chrono::nanoseconds;
+
+WallClock::duration wall(double seconds) {
+  return duration_cast<WallClock::duration>(duration<double>(std::max(0.0, seconds)));
+}
+
+bool wait_readable(int fd, WallClock::duration timeout) {
+  const auto ns = std::max<std::int64_t>(0, duration_cast<nanoseconds>(timeout).count());
+  timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
+  pollfd p{fd, POLLIN, 0};
+  const int r = ppoll(&p, 1, &ts, nullptr);
+  if (r < 0) {
+    if (errno == EINTR) return false;  // a signal: let the caller look at its stop flag
+    throw std::runtime_error(fmt::format("LCM: poll failed: {}", std::strerror(errno)));
+  }
+  return r > 0;
+}
+
+void handle_or_throw(lcm::LCM& lcm) {
+  if (lcm.handle() != 0) throw std::runtime_error("LCM: handle() failed");
+}
+
+// Decodes and checks a received message; counts what is dropped.
+template <class Msg>
+bool receive(const lcm::ReceiveBuffer* rbuf, const std::string& channel, NodeCounts& counts,
+             Msg& out) {
+  if (!decode_message(rbuf->data, rbuf->data_size, out)) {
+    ++counts.malformed[channel];
+    return false;
+  }
+  if (!invalid_reason(out).empty()) {
+    ++counts.invalid[channel];
+    return false;
+  }
+  return true;
+}
+
+double seconds_of(std::int64_t utime) { return static_cast<double>(utime) / 1e6; }
+
+// LCM drops a subscription's messages beyond its queue capacity (30 by default) while the
+// handler is busy; a node that stalls briefly (an NMPC solve at --speed 10) must not lose them.
+constexpr int kQueueCapacity = 10000;
+
+template <auto Handler, class Node>
+void dispatch(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Node* node) {
+  (node->*Handler)(rbuf, channel);
+}
+
+// Subscribes node->*Handler (raw bytes: the node decodes and counts malformed messages itself).
+// Through LCM's plain-function API on purpose: LCM's member-function overload calls the handler
+// through a run-time pointer-to-member, and GCC 12's -fsanitize=vptr mis-instruments that call
+// (it checks a register that is only set on the virtual-function branch: a false "member
+// access within null pointer of type LCMMHUntypedSubscription" in the sanitizer build, or a
+// crash). Here the member is a compile-time constant, which GCC calls directly.
+template <auto Handler, class Node>
+lcm::Subscription* subscribe_raw(lcm::LCM& lcm, const char* channel, Node* node) {
+  lcm::Subscription* sub = lcm.subscribeFunction(channel, &dispatch<Handler, Node>, node);
+  sub->setQueueCapacity(kQueueCapacity);
+  return sub;
+}
+
+}  // namespace
+
+// --- Shared ------------------------------------------------------------------------------
+
+long NodeCounts::dropped() const {
+  long n = 0;
+  for (const auto* m : {&malformed, &invalid, &stale})
+    for (const auto& [k, v] : *m) n += v;
+  return n;
+}
+
+nlohmann::ordered_json NodeCounts::to_json() const {
+  nlohmann::ordered_json j;
+  j["received"] = received;
+  j["malformed"] = malformed;
+  j["invalid"] = invalid;
+  j["stale"] = stale;
+  j["dropped"] = dropped();
+  j["published"] = published;
+  return j;
+}
+
+bool handle_one(lcm::LCM& lcm, WallClock::time_point deadline) {
+  const auto now = WallClock::now();
+  if (!wait_readable(lcm.getFileno(), deadline > now ? deadline - now : WallClock::duration(0))) {
+    return false;
+  }
+  handle_or_throw(lcm);
+  return true;
+}
+
+int handle_pending(lcm::LCM& lcm) {
+  int n = 0;
+  while (wait_readable(lcm.getFileno(), WallClock::duration(0))) {
+    handle_or_throw(lcm);
+    ++n;
+  }
+  return n;
+}
+
+// --- Simulator ---------------------------------------------------------------------------
+
+SimNode::SimNode(lcm::LCM& lcm, const LoadedConfig& config, const SimNodeOptions& options)
+    : lcm_(lcm), config_(config), options_(options) {
+  const Config& cfg = config_.config;
+  Simulator drawn(cfg.sim, options.seed);
+  if (options.relative_yaw) {
+    Pose pi = drawn.pose_i(), pj = drawn.pose_j();
+    pi.yaw = 0.0;
+    pj.yaw = *options.relative_yaw;
+    sim_ = std::make_unique<Simulator>(cfg.sim, pi, pj, options.seed);
+  } else {
+    sim_ = std::make_unique<Simulator>(drawn);
+  }
+  if (options.duration) total_steps_ = std::llround(*options.duration / cfg.trial.dt);
+  if (!(options.speed > 0.0)) throw std::invalid_argument("sim node: speed must be > 0");
+  subscriptions_.push_back(subscribe_raw<&SimNode::on_command>(lcm_, channel::kVelocityCommand, this));
+}
+
+// The LCM handle outlives the node: its handlers must not point at a destroyed node.
+SimNode::~SimNode() {
+  for (lcm::Subscription* sub : subscriptions_) lcm_.unsubscribe(sub);
+}
+
+template <class Msg>
+void SimNode::publish(const char* channel, const Msg& msg) {
+  lcm_.publish(channel, &msg);
+  ++counts_.published[channel];
+}
+
+std::int64_t SimNode::steps_done() const { return sim_->step_index(); }
+std::int64_t SimNode::utime() const { return step_utime(sim_->step_index(), config_.config.trial.dt); }
+bool SimNode::finished() const { return total_steps_ >= 0 && steps_done() >= total_steps_; }
+
+void SimNode::on_command(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  velocity_command_t m;
+  if (!receive(rbuf, channel, counts_, m)) return;
+  if (held_utime_ >= 0 && m.utime < held_utime_ && held_utime_ - m.utime <= kClockResetUs) {
+    ++counts_.stale[channel];  // overtaken by a newer command
+    return;
+  }
+  held_ = command_input(m);
+  held_utime_ = m.utime;
+  ++counts_.received[channel];
+}
+
+void SimNode::start() {
+  if (started_) return;
+  started_ = true;
+  trial_meta_t meta{};
+  meta.utime = 0;
+  meta.controller = options_.meta_controller;
+  meta.seed = static_cast<std::int64_t>(options_.seed);
+  meta.trial = -1;
+  meta.scenario = config_.config.task.scenario;
+  meta.obsloc_version = obsloc_version();
+  meta.config_yaml = config_.yaml;
+  publish(channel::kTrialMeta, meta);
+  const std::int64_t u = utime();
+  publish(channel::kOdometryI, odometry_message(u, 0, 0.0, 0.0, 0.0, sim_->pose_i().height));
+  publish(channel::kOdometryJ, odometry_message(u, 1, 0.0, 0.0, 0.0, sim_->pose_j().height));
+  publish(channel::kGroundTruth, truth_message(u, *sim_));
+}
+
+void SimNode::step() {
+  if (!started_) start();
+  if (!command_current()) ++steps_with_old_command_;
+  const Measurements m = sim_->step(held_);
+  const std::int64_t u = utime();
+  publish(channel::kOdometryI, odometry_message(u, 0, m));
+  publish(channel::kOdometryJ, odometry_message(u, 1, m));
+  if (m.has_range) publish(channel::kRange, range_message(u, m.range));
+  publish(channel::kGroundTruth, truth_message(u, *sim_));
+}
+
+void SimNode::run(const StopFlag& stop) {
+  const auto wall0 = WallClock::now();
+  start();
+  const auto tick = wall(config_.config.trial.dt / options_.speed);
+  const auto slack = std::max(tick, wall(0.02));
+  auto next = wall0 + tick;
+  while (!stop() && !finished()) {
+    while (!stop() && handle_one(lcm_, next)) {
+    }
+    if (options_.lockstep && !command_current()) {
+      const auto limit = WallClock::now() + wall(options_.lockstep_timeout_s);
+      while (!stop() && !command_current() && WallClock::now() < limit) handle_one(lcm_, limit);
+      if (!command_current()) ++lockstep_timeouts_;
+    }
+    if (stop()) break;
+    step();
+    next += tick;
+    const auto now = WallClock::now();
+    if (next + slack < now) {  // far behind (a stall): resume from now instead of bursting
+      next = now;
+      ++resyncs_;
+    }
+  }
+  wall_s_ = duration<double>(WallClock::now() - wall0).count();
+}
+
+nlohmann::ordered_json SimNode::report() const {
+  nlohmann::ordered_json j;
+  j["node"] = "sim";
+  j["steps"] = steps_done();
+  const double sim_s = static_cast<double>(steps_done()) * config_.config.trial.dt;
+  j["sim_time_s"] = sim_s;
+  j["wall_s"] = wall_s_;
+  j["speed_requested"] = options_.speed;
+  j["speed_achieved"] = wall_s_ > 0.0 ? sim_s / wall_s_ : 0.0;
+  j["lockstep"] = options_.lockstep;
+  j["lockstep_timeouts"] = lockstep_timeouts_;
+  j["steps_with_old_command"] = steps_with_old_command_;
+  j["resyncs"] = resyncs_;
+  j["counts"] = counts_.to_json();
+  return j;
+}
+
+// --- Estimator ---------------------------------------------------------------------------
+
+EstimatorNode::EstimatorNode(lcm::LCM& lcm, const Config& config,
+                             const EstimatorNodeOptions& options)
+    : lcm_(lcm), config_(config), options_(options) {
+  if (config.estimator.fusion_lag_steps > 0 && options_.log) {
+    options_.log(fmt::format("estimator: estimator.fusion_lag = {} s is not applied live: messages "
+                             "carry their arrival times, so they are fused on arrival",
+                             config.estimator.fusion_lag_steps * config.trial.dt));
+  }
+  reset();
+  subscriptions_.push_back(subscribe_raw<&EstimatorNode::on_odometry>(lcm_, channel::kOdometryI, this));
+  subscriptions_.push_back(subscribe_raw<&EstimatorNode::on_odometry>(lcm_, channel::kOdometryJ, this));
+  subscriptions_.push_back(subscribe_raw<&EstimatorNode::on_range>(lcm_, channel::kRange, this));
+}
+
+// The LCM handle outlives the node: its handlers must not point at a destroyed node.
+EstimatorNode::~EstimatorNode() {
+  for (lcm::Subscription* sub : subscriptions_) lcm_.unsubscribe(sub);
+}
+
+void EstimatorNode::reset() {
+  runner_ = std::make_unique<EstimatorRunner>(config_, options_.range_stale_s);
+  for (auto& robot : held_)
+    for (double& v : robot) v = 0.0;
+  pending_.reset();
+  pending_range_.reset();
+  pending_odometry_[0] = pending_odometry_[1] = false;
+}
+
+bool EstimatorNode::admit(std::int64_t t, const std::string& channel) {
+  std::optional<std::int64_t> newest = pending_;
+  if (!newest && runner_->started()) newest = runner_->utime();
+  const bool behind = pending_ ? t < *pending_ : (runner_->started() && t <= runner_->utime());
+  // A clock that jumped (ahead by more than the runner predicts through, or back by more
+  // than kClockResetUs): count it, say so, and start a new filter.
+  const auto restart = [&](const char* how) {
+    ++clock_resets_;
+    if (options_.log) {
+      options_.log(fmt::format("estimator: clock {} ({:.3f} s -> {:.3f} s): new filter", how,
+                               seconds_of(*newest), seconds_of(t)));
+    }
+    reset();
+  };
+  if (!behind) {
+    if (newest && t - *newest > kMaxPredictionIntervalUs) restart("jumped ahead");
+    return true;
+  }
+  if (*newest - t > kClockResetUs) {
+    restart("restarted");
+    return true;
+  }
+  ++counts_.stale[channel];
+  return false;
+}
+
+void EstimatorNode::open(std::int64_t t) {
+  pending_ = t;
+  pending_odometry_[0] = pending_odometry_[1] = false;
+  pending_range_.reset();
+  opened_ = WallClock::now();
+}
+
+void EstimatorNode::on_odometry(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  odometry_t m;
+  if (!receive(rbuf, channel, counts_, m)) return;
+  const int robot = channel == channel::kOdometryI ? 0 : 1;
+  if (m.robot != robot) {
+    ++counts_.invalid[channel];  // robot field does not match the channel
+    return;
+  }
+  if (!admit(m.utime, channel)) return;
+  if (pending_ && m.utime > *pending_) close();
+  if (!pending_) open(m.utime);
+  if (pending_odometry_[robot]) {
+    ++counts_.stale[channel];  // a second message for the same time: keep the first
+    return;
+  }
+  held_[robot][0] = m.vx;
+  held_[robot][1] = m.vy;
+  held_[robot][2] = m.yaw_rate;
+  held_[robot][3] = m.height;
+  pending_odometry_[robot] = true;
+  if (pending_odometry_[0] && pending_odometry_[1]) both_in_ = WallClock::now();
+  ++counts_.received[channel];
+  try_close();
+}
+
+void EstimatorNode::on_range(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  range_t m;
+  if (!receive(rbuf, channel, counts_, m)) return;
+  if (!admit(m.utime, channel)) return;
+  if (pending_ && m.utime > *pending_) close();
+  if (!pending_) open(m.utime);
+  if (pending_range_) {
+    ++counts_.stale[channel];
+    return;
+  }
+  pending_range_ = m.range;
+  ++counts_.received[channel];
+  try_close();
+}
+
+void EstimatorNode::try_close() {
+  if (pending_ && pending_odometry_[0] && pending_odometry_[1] && pending_range_) close();
+}
+
+WallClock::time_point EstimatorNode::deadline() const {
+  if (!pending_) return WallClock::time_point::max();
+  const bool both = pending_odometry_[0] && pending_odometry_[1];
+  return both ? both_in_ + wall(options_.range_wait_s) : opened_ + wall(options_.odometry_wait_s);
+}
+
+void EstimatorNode::poll(WallClock::time_point now) {
+  if (pending_ && now >= deadline()) {
+    ++closed_by_wait_;
+    close();
+  }
+}
+
+void EstimatorNode::close() {
+  if (!pending_) return;
+  const std::int64_t t = *pending_;
+  for (int r = 0; r < 2; ++r)
+    if (!pending_odometry_[r]) ++held_odometry_[r];
+  Input u;
+  u << held_[0][0], held_[0][1], held_[0][2], held_[1][0], held_[1][1], held_[1][2];
+  const double dh = held_[1][3] - held_[0][3];
+  const std::optional<double> range = pending_range_;
+  pending_.reset();
+  pending_range_.reset();
+  runner_->advance(t, u, dh, range);
+  const relative_estimate_t est = runner_->message();
+  lcm_.publish(channel::kRelativeEstimate, &est);
+  ++counts_.published[channel::kRelativeEstimate];
+  ++estimates_;
+  if (options_.log) {
+    if (runner_->outage_started()) {
+      options_.log(fmt::format("estimator: no range for {:.3f} s at t = {:.3f} s: predicting only",
+                               runner_->range_gap_s(), seconds_of(t)));
+    }
+    if (runner_->outage_ended()) {
+      options_.log(fmt::format("estimator: ranges back at t = {:.3f} s after {:.3f} s",
+                               seconds_of(t), runner_->stats().longest_range_gap_s));
+    }
+  }
+  if (options_.duration && seconds_of(t) >= *options_.duration - 1e-9) finished_ = true;
+}
+
+void EstimatorNode::run(const StopFlag& stop) {
+  while (!stop() && !finished_) {
+    const auto now = WallClock::now();
+    // Everything already queued first: a range that is in the queue must not miss its step
+    // because this process was scheduled out past the wait.
+    if (handle_one(lcm_, std::min(deadline(), now + wall(0.1)))) handle_pending(lcm_);
+    poll(WallClock::now());
+  }
+}
+
+nlohmann::ordered_json EstimatorNode::report() const {
+  nlohmann::ordered_json j;
+  j["node"] = "estimator";
+  j["estimates"] = estimates_;
+  j["last_utime"] = runner_->started() ? runner_->utime() : -1;
+  const auto& s = runner_->stats();
+  j["ranges_used"] = s.ranges_used;
+  j["estimates_without_range"] = s.estimates_without_range;
+  j["range_outages"] = s.range_outages;
+  j["longest_range_gap_s"] = s.longest_range_gap_s;
+  j["split_intervals"] = s.split_intervals;
+  j["held_odometry"] = {{"i", held_odometry_[0]}, {"j", held_odometry_[1]}};
+  j["closed_by_wait"] = closed_by_wait_;
+  j["clock_resets"] = clock_resets_;
+  j["hypotheses"] = runner_->estimator().hypotheses();
+  j["counts"] = counts_.to_json();
+  return j;
+}
+
+// --- Controller --------------------------------------------------------------------------
+
+ControllerNode::ControllerNode(lcm::LCM& lcm, const LoadedConfig& config,
+                               const ControllerNodeOptions& options)
+    : lcm_(lcm),
+      config_(config),
+      options_(options),
+      controller_(make_controller(options.controller, config.config, options.seed)),
+      config_task_(config.config.task) {
+  subscriptions_.push_back(subscribe_raw<&ControllerNode::on_estimate>(lcm_, channel::kRelativeEstimate, this));
+  // With a task of its own the node publishes FORMATION_REFERENCE itself (and would hear
+  // its own messages); without one, an external task layer may send references.
+  if (!config_task_.active()) {
+    subscriptions_.push_back(subscribe_raw<&ControllerNode::on_reference>(lcm_, channel::kFormationReference, this));
+  }
+}
+
+// The LCM handle outlives the node: its handlers must not point at a destroyed node.
+ControllerNode::~ControllerNode() {
+  for (lcm::Subscription* sub : subscriptions_) lcm_.unsubscribe(sub);
+}
+
+template <class Msg>
+void ControllerNode::publish(const char* channel, const Msg& msg) {
+  lcm_.publish(channel, &msg);
+  ++counts_.published[channel];
+}
+
+void ControllerNode::on_estimate(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  relative_estimate_t m;
+  if (!receive(rbuf, channel, counts_, m)) return;
+  std::optional<std::int64_t> newest = queued_ ? std::optional<std::int64_t>(queued_->utime) : last_utime_;
+  if (newest && m.utime <= *newest) {
+    if (*newest - m.utime > kClockResetUs) {
+      ++clock_resets_;
+      if (options_.log) {
+        options_.log(fmt::format("controller: clock restarted ({:.3f} s -> {:.3f} s): new {}",
+                                 seconds_of(*newest), seconds_of(m.utime), options_.controller));
+      }
+      controller_ = make_controller(options_.controller, config_.config, options_.seed);
+      status_ = ControllerStatus{};
+      last_utime_.reset();
+      last_step_ = -1;
+    } else {
+      ++counts_.stale[channel];
+      return;
+    }
+  }
+  ++counts_.received[channel];
+  if (queued_) ++superseded_;
+  queued_ = m;
+  last_estimate_wall_ = WallClock::now();
+}
+
+void ControllerNode::on_reference(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  formation_reference_t m;
+  if (!receive(rbuf, channel, counts_, m)) return;
+  ++counts_.received[channel];
+  if (m.weight <= 0.0) {
+    external_task_.reset();
+    return;
+  }
+  TaskParams p = config_.config.task;
+  p.scenario = "formation";
+  p.formation = Eigen::Vector2d(m.x, m.y);
+  p.w_C = m.weight;
+  p.circle_start = std::numeric_limits<double>::infinity();  // hold this reference
+  external_task_.emplace(p);
+}
+
+void ControllerNode::answer(const relative_estimate_t& e, WallClock::time_point now) {
+  const double dt = config_.config.trial.dt;
+  const std::int64_t k = std::llround(static_cast<double>(e.utime) / (dt * 1e6));
+  const bool on_grid = step_utime(k, dt) == e.utime;
+  const double t = on_grid ? static_cast<double>(k) * dt : seconds_of(e.utime);
+  const Task* task = config_task_.active() ? &config_task_
+                     : external_task_      ? &*external_task_
+                                           : nullptr;
+  ControllerInput in;
+  in.estimate = State(e.x, e.y, e.psi);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) in.covariance(r, c) = e.covariance[r][c];
+  in.task = task;
+  // The random baseline keys its schedule on the step index: give it the steps it missed
+  // (cheap), so that a dropped estimate does not skip a velocity change.
+  if (controller_->name() == "random" && last_step_ >= 0 && k > last_step_ + 1) {
+    ControllerStatus ignored;
+    for (std::int64_t s = std::max(last_step_ + 1, k - 1'000'000); s < k; ++s) {
+      in.step = s;
+      in.t = static_cast<double>(s) * dt;
+      controller_->command(in, ignored);
+      ++caught_up_steps_;
+    }
+  }
+  in.step = k;
+  in.t = t;
+  const Input u = controller_->command(in, status_);
+  publish(channel::kVelocityCommand, command_message(e.utime, u));
+  publish(channel::kControllerStatus, status_message(e.utime, controller_->name(), status_));
+  if (config_task_.active()) {
+    publish(channel::kFormationReference, reference_message(e.utime, config_task_, t));
+  }
+  solve_ms_max_ = std::max(solve_ms_max_, status_.solve_ms);
+  ++answered_;
+  last_utime_ = e.utime;
+  last_step_ = k;
+  if (failsafe_) {
+    failsafe_ = false;
+    if (options_.log) {
+      options_.log(fmt::format("controller: estimates back at t = {:.3f} s", seconds_of(e.utime)));
+    }
+  }
+  (void)now;
+}
+
+void ControllerNode::publish_zero() {
+  const std::int64_t u = last_utime_.value_or(0);
+  publish(channel::kVelocityCommand, command_message(u, Input::Zero()));
+  ControllerStatus s;
+  s.termination = "FAILSAFE_NO_ESTIMATE";
+  s.fallback = true;
+  s.solver_failures = status_.solver_failures;
+  publish(channel::kControllerStatus, status_message(u, controller_->name(), s));
+  ++failsafe_commands_;
+}
+
+void ControllerNode::poll(WallClock::time_point now) {
+  if (queued_) {
+    const relative_estimate_t e = *queued_;
+    queued_.reset();
+    if (options_.duration && seconds_of(e.utime) >= *options_.duration - 1e-9) {
+      finished_ = true;  // the end of the run: the estimate at the final time is not answered
+      return;
+    }
+    answer(e, now);
+    return;
+  }
+  if (last_estimate_wall_ && now - *last_estimate_wall_ > wall(options_.estimate_timeout_s)) {
+    if (!failsafe_) {
+      failsafe_ = true;
+      ++failsafe_episodes_;
+      if (options_.log) {
+        options_.log(fmt::format(
+            "controller: no estimate for {:.3f} s (last t = {:.3f} s): commanding zero velocity",
+            options_.estimate_timeout_s, seconds_of(last_utime_.value_or(0))));
+      }
+      publish_zero();
+      next_failsafe_ = now + wall(options_.failsafe_period_s);
+    } else if (now >= next_failsafe_) {
+      publish_zero();
+      next_failsafe_ = now + wall(options_.failsafe_period_s);
+    }
+  }
+}
+
+void ControllerNode::run(const StopFlag& stop) {
+  while (!stop() && !finished_) {
+    auto deadline = WallClock::now() + wall(0.05);
+    if (failsafe_) deadline = std::min(deadline, next_failsafe_);
+    else if (last_estimate_wall_)
+      deadline = std::min(deadline, *last_estimate_wall_ + wall(options_.estimate_timeout_s) +
+                                        wall(1e-4));
+    if (handle_one(lcm_, deadline)) handle_pending(lcm_);  // answer only the newest estimate
+    poll(WallClock::now());
+  }
+}
+
+nlohmann::ordered_json ControllerNode::report() const {
+  nlohmann::ordered_json j;
+  j["node"] = "controller";
+  j["controller"] = controller_->name();
+  j["answered"] = answered_;
+  j["superseded"] = superseded_;
+  j["caught_up_steps"] = caught_up_steps_;
+  j["failsafe_episodes"] = failsafe_episodes_;
+  j["failsafe_commands"] = failsafe_commands_;
+  j["clock_resets"] = clock_resets_;
+  j["solver_failures"] = status_.solver_failures;
+  j["solve_ms_max"] = solve_ms_max_;
+  j["counts"] = counts_.to_json();
+  return j;
+}
+
+}  // namespace obsloc

@@ -1,0 +1,306 @@
+// Replay of recorded flights and evaluation of recorded estimates.
+#include "obsloc/app/replay.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+
+#include "obsloc/model/angles.hpp"
+#include "obsloc/app/controller_factory.hpp"
+#include "obsloc/app/estimator_runner.hpp"
+#include "obsloc/io/message_sink.hpp"
+#include "obsloc/io/messages.hpp"
+#include "obsloc/control/task.hpp"
+
+namespace obsloc {
+namespace {
+
+
+// Sample times (s) from utimes: k * dt on the trial grid (as run_trial), else us / 1e6.
+class Clock {
+ public:
+  Clock(const std::vector<std::int64_t>& utimes, std::int64_t utime0, double dt)
+      : utime0_(utime0), dt_(dt) {
+    on_grid_ = dt > 0.0;
+    for (std::int64_t u : utimes) {
+      if (!on_grid_) break;
+      const std::int64_t k = step(u);
+      on_grid_ = step_utime(k, dt) == u - utime0;
+    }
+  }
+  std::int64_t step(std::int64_t utime) const {
+    return std::llround(static_cast<double>(utime - utime0_) / (dt_ * 1e6));
+  }
+  double time(std::int64_t utime) const {
+    return on_grid_ ? static_cast<double>(step(utime)) * dt_
+                    : static_cast<double>(utime - utime0_) / 1e6;
+  }
+  bool on_grid() const { return on_grid_; }
+
+ private:
+  std::int64_t utime0_;
+  double dt_;
+  bool on_grid_ = false;
+};
+
+std::vector<std::int64_t> sample_utimes(const FlightLog& log) {
+  std::vector<std::int64_t> u;
+  u.reserve(log.samples.size());
+  for (const auto& s : log.samples) u.push_back(s.utime);
+  return u;
+}
+
+struct SolveSummary {
+  std::vector<double> ms;
+  nlohmann::ordered_json to_json() const {
+    nlohmann::ordered_json j;
+    j["count"] = ms.size();
+    j["median"] = percentile(ms, 0.5);
+    j["p99"] = percentile(ms, 0.99);
+    j["max"] = ms.empty() ? 0.0 : *std::max_element(ms.begin(), ms.end());
+    return j;
+  }
+};
+
+}  // namespace
+
+LoadedConfig replay_config(const FlightLog& log, const std::optional<std::string>& config_path,
+                           std::string* source) {
+  if (config_path) {
+    if (source) *source = *config_path;
+    return load_config(*config_path);
+  }
+  if (log.meta && !log.meta->config_yaml.empty()) {
+    if (source) *source = "TRIAL_META";
+    return load_config_text(log.meta->config_yaml, log.source + " (TRIAL_META config)");
+  }
+  if (source) *source = "default";
+  return load_config(std::nullopt);
+}
+
+std::optional<TrialResult> evaluate_estimates(const FlightLog& log,
+                                              const std::vector<relative_estimate_t>& estimates,
+                                              const Config& cfg) {
+  if (log.samples.empty()) return std::nullopt;
+  const std::int64_t utime0 = log.samples.front().utime;
+  std::map<std::int64_t, const TruthSample*> truth;
+  for (const auto& s : log.samples)
+    if (s.truth) truth[s.utime] = &*s.truth;
+
+  std::vector<std::int64_t> used;
+  for (const auto& e : estimates)
+    if (truth.count(e.utime)) used.push_back(e.utime);
+  if (used.empty()) return std::nullopt;
+  const Clock clock(used, utime0, cfg.trial.dt);
+
+  TrialResult r;
+  r.controller = log.meta ? log.meta->controller
+                          : (!log.statuses.empty() ? log.statuses.front().controller : "replay");
+  r.seed = log.meta ? static_cast<std::uint64_t>(log.meta->seed) : 0;
+  r.trial_index = log.meta ? log.meta->trial : -1;
+
+  std::vector<double> times;
+  std::vector<Eigen::Vector3d> errors;
+  bool first = true;
+  for (const auto& e : estimates) {
+    const auto it = truth.find(e.utime);
+    if (it == truth.end()) continue;
+    const State& t = it->second->relative;
+    Eigen::Vector3d err(e.x - t[0], e.y - t[1], e.psi - t[2]);
+    err[2] = wrap_angle(err[2]);
+    times.push_back(clock.time(e.utime));
+    errors.push_back(err);
+    const double d = t.head<2>().norm();
+    r.min_distance = first ? d : std::min(r.min_distance, d);
+    first = false;
+  }
+  r.metrics = compute_metrics(times, errors, cfg.metrics);
+
+  for (const auto& c : log.commands) {
+    r.max_abs_input = std::max({r.max_abs_input, std::abs(c.vi[0]), std::abs(c.vi[1]),
+                                std::abs(c.vj[0]), std::abs(c.vj[1])});
+  }
+  std::vector<double> solve_ms;
+  double iterations = 0.0;
+  for (const auto& s : log.statuses) {
+    if (s.controller == "nmpc") solve_ms.push_back(s.solve_ms);
+    iterations += s.iterations;
+    r.solver_failures = std::max(r.solver_failures, static_cast<int>(s.solver_failures));
+    r.max_violation_dynamics = std::max(r.max_violation_dynamics, s.max_violation_dynamics);
+    r.max_violation_d_safe = std::max(r.max_violation_d_safe, s.max_violation_d_safe);
+    r.max_violation_position = std::max(r.max_violation_position, s.max_violation_position);
+  }
+  if (!log.statuses.empty()) iterations /= static_cast<double>(log.statuses.size());
+  r.iterations_mean = iterations;
+  if (!solve_ms.empty()) {
+    r.solve_ms = SolveStats{percentile(solve_ms, 0.5), percentile(solve_ms, 0.99),
+                            *std::max_element(solve_ms.begin(), solve_ms.end())};
+  }
+  if (!log.references.empty()) {
+    std::vector<std::int64_t> ref_utimes;
+    for (const auto& ref : log.references) ref_utimes.push_back(ref.utime);
+    const Clock ref_clock(ref_utimes, utime0, cfg.trial.dt);
+    double sq[2] = {0.0, 0.0};
+    int n[2] = {0, 0};
+    for (const auto& ref : log.references) {
+      const auto it = truth.find(ref.utime);
+      if (it == truth.end()) continue;
+      const int phase = ref_clock.time(ref.utime) < cfg.task.circle_start ? 0 : 1;
+      sq[phase] += (it->second->relative.head<2>() - Eigen::Vector2d(ref.x, ref.y)).squaredNorm();
+      ++n[phase];
+    }
+    if (n[0] > 0) r.tracking_rmse_before = std::sqrt(sq[0] / n[0]);
+    if (n[1] > 0) r.tracking_rmse_after = std::sqrt(sq[1] / n[1]);
+  }
+  return r;
+}
+
+ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
+                        const ReplayOptions& options) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  const Config& cfg = loaded.config;
+  ReplayOutput out;
+  EstimatorRunner runner(cfg, options.range_stale_s);
+  MessageSink sink(options.log_path, "");
+  const Task task(cfg.task);
+  const std::uint64_t seed =
+      log.meta ? static_cast<std::uint64_t>(log.meta->seed) : options.seed;
+  std::unique_ptr<Controller> whatif;
+  if (!options.whatif_controller.empty()) whatif = make_controller(options.whatif_controller, cfg, seed);
+
+  trial_meta_t meta{};
+  meta.utime = log.samples.empty() ? 0 : log.samples.front().utime;
+  meta.controller = log.meta ? log.meta->controller : "replay";
+  meta.seed = static_cast<std::int64_t>(seed);
+  meta.trial = log.meta ? log.meta->trial : -1;
+  meta.scenario = cfg.task.scenario;
+  meta.obsloc_version = obsloc_version();
+  meta.config_yaml = loaded.yaml;
+  sink.emit(channel::kTrialMeta, meta.utime, meta);
+
+  const std::int64_t utime0 = log.samples.empty() ? 0 : log.samples.front().utime;
+  const Clock clock(sample_utimes(log), utime0, cfg.trial.dt);
+  // Held values: vx, vy, yaw rate, height per robot.
+  double held[2][4] = {{0, 0, 0, 0}, {0, 0, 0, 0}};
+  long held_count[2][4] = {{0, 0, 0, 0}, {0, 0, 0, 0}};
+  std::size_t next_cmd = 0, next_status = 0, next_ref = 0;
+  SolveSummary whatif_solve;
+  ControllerStatus whatif_status;
+  long whatif_commands = 0;
+  out.estimates.reserve(log.samples.size());
+
+  auto flush_recorded = [&](std::int64_t upto) {
+    while (next_cmd < log.commands.size() && log.commands[next_cmd].utime <= upto) {
+      const auto& m = log.commands[next_cmd++];
+      sink.emit(channel::kVelocityCommand, m.utime, m);
+    }
+    while (next_status < log.statuses.size() && log.statuses[next_status].utime <= upto) {
+      const auto& m = log.statuses[next_status++];
+      sink.emit(channel::kControllerStatus, m.utime, m);
+    }
+    while (next_ref < log.references.size() && log.references[next_ref].utime <= upto) {
+      const auto& m = log.references[next_ref++];
+      sink.emit(channel::kFormationReference, m.utime, m);
+    }
+  };
+
+  for (std::size_t n = 0; n < log.samples.size(); ++n) {
+    const FlightSample& s = log.samples[n];
+    for (int r = 0; r < 2; ++r) {
+      const OdometryReading& o = s.odometry[r];
+      const std::optional<double>* v[4] = {&o.vx, &o.vy, &o.yaw_rate, &o.height};
+      for (int f = 0; f < 4; ++f) {
+        if (v[f]->has_value()) {
+          held[r][f] = **v[f];
+        } else if (n > 0) {
+          ++held_count[r][f];  // missing after the first sample: the last value held
+        }
+      }
+      if (o.any()) {
+        const odometry_t msg =
+            odometry_message(s.utime, r, held[r][0], held[r][1], held[r][2], held[r][3]);
+        sink.emit(r == 0 ? channel::kOdometryI : channel::kOdometryJ, s.utime, msg);
+      }
+    }
+    Input u;
+    u << held[0][0], held[0][1], held[0][2], held[1][0], held[1][1], held[1][2];
+    const double dh = held[1][3] - held[0][3];
+    if (s.range) sink.emit(channel::kRange, s.utime, range_message(s.utime, *s.range));
+    runner.advance(s.utime, u, dh, s.range);
+    if (s.truth && s.truth->has_poses) {
+      ground_truth_t gt = truth_message(s.utime, s.truth->pose_i, s.truth->pose_j);
+      gt.x = s.truth->relative[0];  // as recorded (an LCM log's own values)
+      gt.y = s.truth->relative[1];
+      gt.psi = s.truth->relative[2];
+      sink.emit(channel::kGroundTruth, s.utime, gt);
+    }
+    const relative_estimate_t est = runner.message();
+    sink.emit(channel::kRelativeEstimate, s.utime, est);
+    out.estimates.push_back(est);
+    flush_recorded(s.utime);
+    if (whatif) {
+      ControllerInput in;
+      in.step = clock.on_grid() ? clock.step(s.utime) : static_cast<std::int64_t>(n);
+      in.t = clock.time(s.utime);
+      in.estimate = runner.estimator().state();
+      in.covariance = runner.estimator().covariance();
+      in.task = task.active() ? &task : nullptr;
+      const Input cmd = whatif->command(in, whatif_status);
+      sink.emit(channel::kWhatIfVelocityCommand, s.utime, command_message(s.utime, cmd));
+      sink.emit(channel::kWhatIfControllerStatus, s.utime,
+                status_message(s.utime, whatif->name(), whatif_status));
+      if (whatif->name() == "nmpc") whatif_solve.ms.push_back(whatif_status.solve_ms);
+      ++whatif_commands;
+    }
+  }
+  flush_recorded(INT64_MAX);
+  sink.finish();
+
+  out.result = evaluate_estimates(log, out.estimates, cfg);
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  if (out.result) out.result->wall_s = wall_s;
+
+  auto& rep = out.report;
+  rep["source"] = log.source;
+  rep["input"] = log.stats.to_json();
+  rep["samples"] = log.samples.size();
+  rep["estimates"] = out.estimates.size();
+  rep["ground_truth"] = log.has_truth();
+  rep["on_step_grid"] = clock.on_grid();
+  const auto& es = runner.stats();
+  nlohmann::ordered_json e;
+  e["prediction_substeps"] = es.prediction_substeps;
+  e["split_intervals"] = es.split_intervals;
+  e["ranges_used"] = es.ranges_used;
+  e["ranges_gated"] = es.ranges_gated;
+  e["estimates_without_range"] = es.estimates_without_range;
+  e["range_outages"] = es.range_outages;
+  e["longest_range_gap_s"] = es.longest_range_gap_s;
+  e["longest_interval_s"] = es.longest_interval_s;
+  e["final_hypotheses"] = runner.estimator().hypotheses();
+  // Recorded messages carry their arrival times: a fusion lag cannot be applied to them.
+  if (cfg.estimator.fusion_lag_steps > 0) e["fusion_lag_s_not_applied"] = cfg.estimator.fusion_lag_steps * cfg.trial.dt;
+  rep["estimator"] = e;
+  const char* robot[2] = {"i", "j"};
+  const char* field[4] = {"vx", "vy", "yaw_rate", "height"};
+  nlohmann::ordered_json held_json = nlohmann::ordered_json::object();
+  for (int r = 0; r < 2; ++r)
+    for (int f = 0; f < 4; ++f)
+      if (held_count[r][f] > 0) held_json[std::string(robot[r]) + "." + field[f]] = held_count[r][f];
+  rep["held_values"] = held_json;
+  if (whatif) {
+    nlohmann::ordered_json w;
+    w["controller"] = whatif->name();
+    w["channel"] = channel::kWhatIfVelocityCommand;
+    w["commands"] = whatif_commands;
+    w["solver_failures"] = whatif_status.solver_failures;
+    if (!whatif_solve.ms.empty()) w["solve_ms"] = whatif_solve.to_json();
+    rep["whatif"] = w;
+  }
+  rep["wall_s"] = wall_s;
+  return out;
+}
+
+}  // namespace obsloc

@@ -1,0 +1,56 @@
+// What every relative estimator offers the trial runner, the nodes and replay: a
+// prediction from both robots' measured motion and an update from one range.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "obsloc/estimation/ekf.hpp"
+#include "obsloc/model/types.hpp"
+
+namespace obsloc {
+
+// The longest interval one prediction may span (1 hour, in us): a longer one is a broken
+// clock or a corrupt time, and predicting through it in trial.dt sub-steps would take hours.
+inline constexpr std::int64_t kMaxPredictionIntervalUs = 3'600'000'000;
+
+class RelativeEstimator {
+ public:
+  virtual ~RelativeEstimator() = default;
+  virtual void predict(const Input& u_measured, double dt) = 0;
+  virtual RangeUpdate update_range(double range, double dh) = 0;
+  virtual const State& state() const = 0;
+  virtual const Covariance& covariance() const = 0;
+  virtual int hypotheses() const = 0;  // live hypotheses (1 for a single EKF)
+  virtual long restarts() const { return 0; }  // times the estimator re-initialized itself
+};
+
+struct EstimatorParams {
+  std::string kind = "bank";  // "single": the paper's EKF from ekf.initial_state; "bank"
+  int bearings = 8;           // bank: initial hypotheses around the first range circle
+  int yaws = 8;               // bank: initial relative-yaw hypotheses per bearing
+  double prune_log_ratio = -30.0;  // drop a hypothesis this far below the best (log weight)
+  double nis_cap = 9.0;       // a single range's weight update is capped at this NIS
+  double merge_distance = 0.3;     // m and rad: hypotheses this close are merged
+  // Bank restart on inconsistent innovations: when the median NIS of the reported
+  // hypothesis over its last `restart_window` fused ranges (not the gated ones) exceeds
+  // `restart_median_nis`, the bank starts again on the current range circle, keeping that
+  // hypothesis among the new ones. A consistent filter's median NIS is 0.45 (chi-square, 1
+  // dof). It also restarts after `restart_gated_run` ranges in a row that the gate rejected
+  // (the gate's lock-out: once the estimate is off, every range looks like an outlier);
+  // make that longer than the NLOS bursts the gate is there for. 0: never. On by default:
+  // over 600 campaign trials it fired in 3, rescued the 2 that were lost, and left the other
+  // 597 bit-identical (README "Deviations").
+  double restart_median_nis = 3.0;
+  int restart_window = 200;
+  int restart_gated_run = 400;
+  // Fuse time-stamped measurements this many steps behind now (fusion_horizon.hpp); 0: on
+  // arrival, as current.
+  int fusion_lag_steps = 0;
+};
+
+std::unique_ptr<RelativeEstimator> make_estimator(const EstimatorParams& estimator,
+                                                  const EkfParams& ekf);
+
+}  // namespace obsloc

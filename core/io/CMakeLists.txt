@@ -1,0 +1,18 @@
+# obsloc_io: the configuration (the embedded core/config/default.yaml, YAML files), the LCM
+# messages and event logs, the CSV flight logs: the only layer that reads or writes files and
+# the only user of yaml-cpp and the generated LCM types.
+set(OBSLOC_DEFAULT_CONFIG ${CMAKE_CURRENT_SOURCE_DIR}/../config/default.yaml)
+file(READ ${OBSLOC_DEFAULT_CONFIG} OBSLOC_DEFAULT_YAML)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${OBSLOC_DEFAULT_CONFIG})
+configure_file(src/default_config.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp @ONLY)
+add_library(obsloc_io STATIC
+  src/config.cpp
+  src/event_log.cpp
+  src/flight_log.cpp
+  src/message_sink.cpp
+  src/messages.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp)
+target_include_directories(obsloc_io PUBLIC include)
+target_link_libraries(obsloc_io
+  PUBLIC obsloc_estimation obsloc_control obsloc_sim obsloc_lcmtypes nlohmann_json::nlohmann_json
+  PRIVATE yaml-cpp fmt::fmt obsloc_warnings)

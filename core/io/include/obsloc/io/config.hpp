@@ -1,0 +1,67 @@
+// The configuration of a trial or campaign: the embedded default (the paper's set-up,
+// core/config/default.yaml) with any subset overridden from a YAML file.
+#pragma once
+
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "obsloc/estimation/ekf.hpp"
+#include "obsloc/estimation/estimator.hpp"
+#include "obsloc/sim/metrics.hpp"
+#include "obsloc/control/nmpc_params.hpp"
+#include "obsloc/control/random_controller.hpp"
+#include "obsloc/sim/simulator.hpp"
+#include "obsloc/control/task.hpp"
+
+namespace obsloc {
+
+struct TrialParams {
+  double dt = 0.01;        // s
+  double duration = 40.0;  // s
+  int steps() const;       // duration / dt, rounded
+};
+
+struct Config {
+  TrialParams trial;
+  SimParams sim;
+  EkfParams ekf;
+  EstimatorParams estimator;
+  RandomParams random;
+  NmpcParams nmpc;
+  TaskParams task;
+  MetricsParams metrics;
+};
+
+// A configuration problem, naming where (file and line), the key and the value.
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// The embedded default configuration, with its comments.
+const std::string& default_config_yaml();
+
+struct LoadedConfig {
+  Config config;
+  std::string yaml;  // every value in effect, as YAML (for logs and campaign.json)
+};
+
+// A "dotted.key" = "value" override, applied after the file (for CLI options).
+struct ConfigOverride {
+  std::string key;
+  std::string value;
+  std::string source;  // e.g. "--scenario"
+};
+
+// Loads the default, then `text` (if any; named `source` in errors), then the overrides.
+// Unknown keys, wrong types, non-finite and out-of-range values throw ConfigError.
+LoadedConfig load_config_text(const std::optional<std::string>& text, const std::string& source,
+                              const std::vector<ConfigOverride>& overrides = {});
+// The same from a file path (no path: the default alone).
+LoadedConfig load_config(const std::optional<std::string>& path,
+                         const std::vector<ConfigOverride>& overrides = {});
+
+}  // namespace obsloc

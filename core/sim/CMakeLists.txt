@@ -1,0 +1,7 @@
+# obsloc_sim: the two-robot simulator, the injected sensor faults, the trial metrics.
+add_library(obsloc_sim STATIC
+  src/faults.cpp
+  src/metrics.cpp
+  src/simulator.cpp)
+target_include_directories(obsloc_sim PUBLIC include)
+target_link_libraries(obsloc_sim PUBLIC obsloc_model PRIVATE obsloc_warnings)

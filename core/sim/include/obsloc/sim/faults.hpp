@@ -1,0 +1,85 @@
+// Sensor faults the simulator can inject between the clean measurements and the estimator:
+// range dropouts (independent and in bursts), non-line-of-sight (NLOS) range bursts with a
+// positive bias, range and odometry delays, and constant odometry biases. All off by
+// default. (Lower range rates are `SimParams::range_period_steps`, not a fault here.)
+//
+// Every random decision comes from the trial seed's own fault stream (RngStream::kFaults),
+// one sub-stream per fault, drawn every step whatever the controller does: turning a fault
+// on changes neither the truth nor the sensor noise, nor another fault's sequence, and
+// paired trials (same seed, either controller) see the same faults.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+
+#include <Eigen/Core>
+
+#include "obsloc/model/measurements.hpp"
+#include "obsloc/model/rng.hpp"
+#include "obsloc/model/types.hpp"
+
+namespace obsloc {
+
+struct FaultParams {
+  // Range dropouts: a range is lost with `dropout_probability`, independently, and every
+  // range is lost during a burst. A burst starts at a step outside a burst with probability
+  // `dropout_burst_start_probability` and lasts `dropout_burst_steps` steps.
+  double dropout_probability = 0.0;
+  double dropout_burst_start_probability = 0.0;  // per step
+  int dropout_burst_steps = 0;
+  // NLOS bursts: starting like dropout bursts; during one every range is too long by one bias
+  // drawn uniform in [nlos_bias_min, nlos_bias_max) at its start (one reflected path).
+  double nlos_burst_start_probability = 0.0;  // per step
+  int nlos_burst_steps = 0;
+  double nlos_bias_min = 0.3;  // m
+  double nlos_bias_max = 2.0;  // m
+  // Delays: the estimator receives at step k what was measured at step k - D, with its time
+  // stamp (Measurements::velocities_step, range_step). With estimator.fusion_lag = 0 it fuses
+  // them as current; a fusion lag >= D fuses them at their own time (fusion_horizon.hpp).
+  // Before the first delayed measurement arrives there is no range and the velocities are
+  // zeros stamped 0 (none yet).
+  int range_delay_steps = 0;
+  int odometry_delay_steps = 0;
+  // Constant biases added to the measured [vx, vy, r] of robot i and robot j.
+  Eigen::Vector3d velocity_bias_i = Eigen::Vector3d::Zero();  // m/s, m/s, rad/s
+  Eigen::Vector3d velocity_bias_j = Eigen::Vector3d::Zero();
+
+  bool any() const;  // some fault is on
+};
+
+class FaultInjector {
+ public:
+  FaultInjector(const FaultParams& params, std::uint64_t trial_seed);
+
+  // Turns the measurement taken at this step into the one delivered at this step. Call once
+  // per step, in order.
+  Measurements apply(const Measurements& measured);
+
+  const FaultParams& params() const { return params_; }
+  std::int64_t ranges_dropped() const { return dropped_; }  // ranges lost so far
+  std::int64_t ranges_nlos() const { return nlos_; }        // ranges biased so far
+
+ private:
+  struct DelayedRange {
+    bool has_range = false;
+    double range = 0.0;
+    std::int64_t step = 0;
+  };
+  struct DelayedVelocities {
+    Input velocities = Input::Zero();
+    std::int64_t step = 0;  // 0: none yet
+  };
+
+  FaultParams params_;
+  Rng dropout_rng_;
+  Rng nlos_rng_;
+  int dropout_burst_left_ = 0;  // steps of the current dropout burst still to come
+  int nlos_burst_left_ = 0;
+  double nlos_bias_ = 0.0;      // m, the current NLOS burst's bias
+  std::deque<DelayedRange> range_queue_;
+  std::deque<DelayedVelocities> odometry_queue_;
+  std::int64_t dropped_ = 0;
+  std::int64_t nlos_ = 0;
+};
+
+}  // namespace obsloc

@@ -1,0 +1,95 @@
+// Fault injection: burst state machines on the fault stream, then delay queues.
+#include "obsloc/sim/faults.hpp"
+
+namespace obsloc {
+namespace {
+
+// Sub-streams of the fault stream, one per fault, so that turning one fault on does not
+// shift another's draws.
+enum class FaultStream : std::uint64_t { kDropout = 1, kNlos = 2 };
+
+Rng fault_rng(std::uint64_t trial_seed, FaultStream sub) {
+  const std::uint64_t faults = mix_seed(trial_seed, static_cast<std::uint64_t>(RngStream::kFaults));
+  return Rng(mix_seed(faults, static_cast<std::uint64_t>(sub)));
+}
+
+// One step of a burst process: a burst starts at a step outside a burst when `start_draw`
+// is below `start_probability` and covers that step and the next steps - 1. Returns
+// whether this step is in a burst.
+bool burst_step(int& left, double start_draw, double start_probability, int steps) {
+  if (left == 0 && steps > 0 && start_draw < start_probability) left = steps;
+  if (left == 0) return false;
+  --left;
+  return true;
+}
+
+}  // namespace
+
+bool FaultParams::any() const {
+  return dropout_probability > 0.0 ||
+         (dropout_burst_start_probability > 0.0 && dropout_burst_steps > 0) ||
+         (nlos_burst_start_probability > 0.0 && nlos_burst_steps > 0) ||
+         range_delay_steps > 0 || odometry_delay_steps > 0 || !velocity_bias_i.isZero(0.0) ||
+         !velocity_bias_j.isZero(0.0);
+}
+
+FaultInjector::FaultInjector(const FaultParams& params, std::uint64_t trial_seed)
+    : params_(params),
+      dropout_rng_(fault_rng(trial_seed, FaultStream::kDropout)),
+      nlos_rng_(fault_rng(trial_seed, FaultStream::kNlos)),
+      range_queue_(static_cast<std::size_t>(params.range_delay_steps)),
+      odometry_queue_(static_cast<std::size_t>(params.odometry_delay_steps)) {}
+
+Measurements FaultInjector::apply(const Measurements& measured) {
+  const FaultParams& p = params_;
+  Measurements m = measured;
+
+  // Odometry: bias, then delay.
+  m.velocities.segment<3>(kVix) += p.velocity_bias_i;
+  m.velocities.segment<3>(kVjx) += p.velocity_bias_j;
+  if (p.odometry_delay_steps > 0) {
+    odometry_queue_.push_back(DelayedVelocities{m.velocities, m.velocities_step});
+    m.velocities = odometry_queue_.front().velocities;
+    m.velocities_step = odometry_queue_.front().step;
+    odometry_queue_.pop_front();
+  }
+
+  // Range: the draws happen every step, in a fixed order, whether or not a range is taken.
+  // Wherever a flag is off its draws are skipped: its own sub-stream serves nothing else.
+  bool lost = false;
+  if (p.dropout_probability > 0.0 || p.dropout_burst_start_probability > 0.0) {
+    const double independent = dropout_rng_.uniform(0.0, 1.0);
+    const double start = dropout_rng_.uniform(0.0, 1.0);
+    const bool in_burst = burst_step(dropout_burst_left_, start,
+                                     p.dropout_burst_start_probability, p.dropout_burst_steps);
+    lost = in_burst || independent < p.dropout_probability;
+  }
+  bool nlos = false;
+  if (p.nlos_burst_start_probability > 0.0) {
+    const bool starting = nlos_burst_left_ == 0;
+    nlos = burst_step(nlos_burst_left_, nlos_rng_.uniform(0.0, 1.0),
+                      p.nlos_burst_start_probability, p.nlos_burst_steps);
+    if (nlos && starting) nlos_bias_ = nlos_rng_.uniform(p.nlos_bias_min, p.nlos_bias_max);
+  }
+  if (m.has_range) {
+    if (nlos) {
+      m.range += nlos_bias_;
+      if (!lost) ++nlos_;
+    }
+    if (lost) {
+      m.has_range = false;
+      m.range = 0.0;
+      ++dropped_;
+    }
+  }
+  if (p.range_delay_steps > 0) {
+    range_queue_.push_back(DelayedRange{m.has_range, m.range, m.range_step});
+    m.has_range = range_queue_.front().has_range;
+    m.range = range_queue_.front().range;
+    m.range_step = range_queue_.front().step;
+    range_queue_.pop_front();
+  }
+  return m;
+}
+
+}  // namespace obsloc

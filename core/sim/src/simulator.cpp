@@ -1,0 +1,84 @@
+// World-frame integration of both robots, measurement noise, then the injected faults.
+#include "obsloc/sim/simulator.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "obsloc/model/angles.hpp"
+#include "obsloc/model/relative_model.hpp"
+
+namespace obsloc {
+namespace {
+
+Pose draw_pose(Rng& rng, const SimParams& p, double height) {
+  Pose pose;
+  pose.x = rng.uniform(-p.init_position_half_width, p.init_position_half_width);
+  pose.y = rng.uniform(-p.init_position_half_width, p.init_position_half_width);
+  pose.yaw = rng.uniform(-p.init_yaw_half_width, p.init_yaw_half_width);
+  pose.height = height;
+  return pose;
+}
+
+// Exact for constant velocity and zero yaw rate; first order in the yaw rate otherwise.
+void fly(Pose& pose, double vx, double vy, double r, double dt) {
+  const double c = std::cos(pose.yaw), s = std::sin(pose.yaw);
+  pose.x += (c * vx - s * vy) * dt;
+  pose.y += (s * vx + c * vy) * dt;
+  pose.yaw += r * dt;
+}
+
+}  // namespace
+
+Simulator::Simulator(const SimParams& params, std::uint64_t trial_seed)
+    : params_(params),
+      noise_(make_rng(trial_seed, RngStream::kSensorNoise)),
+      faults_(params.faults, trial_seed) {
+  Rng truth = make_rng(trial_seed, RngStream::kInitialTruth);
+  pose_i_ = draw_pose(truth, params, params.height_i);
+  pose_j_ = draw_pose(truth, params, params.height_j);
+}
+
+Simulator::Simulator(const SimParams& params, const Pose& pose_i, const Pose& pose_j,
+                     std::uint64_t trial_seed)
+    : params_(params),
+      pose_i_(pose_i),
+      pose_j_(pose_j),
+      noise_(make_rng(trial_seed, RngStream::kSensorNoise)),
+      faults_(params.faults, trial_seed) {}
+
+Measurements Simulator::step(const Input& u) {
+  fly(pose_i_, u[kVix], u[kViy], u[kRi], params_.dt);
+  fly(pose_j_, u[kVjx], u[kVjy], u[kRj], params_.dt);
+  ++step_;
+
+  Measurements m;
+  // The noise is drawn every step in a fixed order, whatever the range rate, so that two
+  // controllers flying the same trial see the same noise sequences.
+  for (int k = 0; k < 6; ++k) {
+    const bool yaw = (k == kRi || k == kRj);
+    m.velocities[k] = u[k] + noise_.normal(yaw ? params_.yaw_rate_noise_std
+                                               : params_.velocity_noise_std);
+  }
+  const double range_noise = noise_.normal(params_.range_noise_std);
+  m.height_i = pose_i_.height;
+  m.height_j = pose_j_.height;
+  m.has_range = (step_ % params_.range_period_steps) == 0;
+  if (m.has_range) m.range = std::max(0.0, true_distance() + range_noise);
+  m.velocities_step = step_;
+  m.range_step = step_;
+  return faults_.apply(m);
+}
+
+State relative_state(const Pose& i, const Pose& j) {
+  const double c = std::cos(i.yaw), s = std::sin(i.yaw);
+  const double dx = j.x - i.x, dy = j.y - i.y;
+  return State(c * dx + s * dy, -s * dx + c * dy, wrap_angle(j.yaw - i.yaw));
+}
+
+State Simulator::relative_truth() const { return relative_state(pose_i_, pose_j_); }
+
+double Simulator::true_distance() const {
+  return range_model(relative_truth(), pose_j_.height - pose_i_.height);
+}
+
+}  // namespace obsloc

@@ -1,0 +1,77 @@
+// obsloc_microbench: Google Benchmark timings of the hot pieces of a control step.
+#include <benchmark/benchmark.h>
+
+#include "obsloc/io/config.hpp"
+#include "obsloc/estimation/ekf.hpp"
+#include "obsloc/estimation/ekf_bank.hpp"
+#include "obsloc/control/nmpc.hpp"
+#include "obsloc/model/observability.hpp"
+#include "obsloc/control/random_controller.hpp"
+#include "obsloc/sim/simulator.hpp"
+
+namespace {
+
+const obsloc::Config& config() {
+  static const obsloc::Config c = obsloc::load_config(std::nullopt).config;
+  return c;
+}
+
+void BM_fO(benchmark::State& state) {
+  const obsloc::State x(1.5, -0.7, 0.4);
+  const obsloc::PlanarInput v(0.8, -1.2, 1.5, 0.3);
+  Eigen::Matrix<double, 1, 7> g;
+  for (auto _ : state) benchmark::DoNotOptimize(obsloc::f_O(x, v, &g));
+}
+BENCHMARK(BM_fO);
+
+// One EKF step (prediction + range update) on the random baseline's motion.
+void BM_EkfStep(benchmark::State& state) {
+  const auto& c = config();
+  obsloc::Simulator sim(c.sim, 1);
+  obsloc::RelativeEkf ekf(c.ekf);
+  const obsloc::Measurements m = sim.step(obsloc::to_input(obsloc::PlanarInput(1, 0.5, -0.5, 1)));
+  for (auto _ : state) {
+    ekf.predict(m.velocities, c.trial.dt);
+    benchmark::DoNotOptimize(ekf.update_range(m.range, 0.0));
+  }
+}
+BENCHMARK(BM_EkfStep);
+
+// One step of the 64-hypothesis bank, right after its start (the most hypotheses).
+template <class Bank>
+void BM_BankStep(benchmark::State& state) {
+  const auto& c = config();
+  obsloc::Simulator sim(c.sim, 1);
+  const obsloc::Measurements m = sim.step(obsloc::to_input(obsloc::PlanarInput(1, 0.5, -0.5, 1)));
+  for (auto _ : state) {
+    state.PauseTiming();
+    Bank bank(c.estimator, c.ekf);
+    bank.update_range(m.range, 0.0);
+    state.ResumeTiming();
+    bank.predict(m.velocities, c.trial.dt);
+    benchmark::DoNotOptimize(bank.update_range(m.range, 0.0));
+  }
+}
+BENCHMARK_TEMPLATE(BM_BankStep, obsloc::EkfBank);
+// The same with odometry-bias states in every filter (ekf.bias_states).
+BENCHMARK_TEMPLATE(BM_BankStep, obsloc::BiasEkfBank);
+
+// One warm-started NMPC control step (shift, roll-out, one Ceres iteration) at horizon N.
+void BM_NmpcStep(benchmark::State& state) {
+  obsloc::NmpcParams p = config().nmpc;
+  p.horizon = static_cast<int>(state.range(0));
+  obsloc::NmpcController nmpc(p, config().trial.dt);
+  obsloc::ControllerStatus status;
+  obsloc::ControllerInput in;
+  in.estimate = obsloc::State(2.0, 1.0, 0.5);
+  in.covariance = obsloc::Covariance::Identity() * 1e-3;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(nmpc.command(in, status));
+    ++in.step;
+  }
+}
+BENCHMARK(BM_NmpcStep)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,114 @@
+// obsloc: the command-line front end (config, sim, campaign, merge; node, live, replay,
+// export-csv in live_commands.cpp).
+#include <cstdio>
+#include <iostream>
+#include <optional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "cmd_campaign.hpp"
+#include "cli_checks.hpp"
+#include "live_commands.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/app/trial.hpp"
+
+namespace {
+
+int run_sim(const std::optional<std::string>& config_path, const std::string& scenario,
+            obsloc::TrialSpec spec, std::optional<double> duration, bool json) {
+  std::vector<obsloc::ConfigOverride> overrides;
+  if (!scenario.empty()) overrides.push_back({"task.scenario", scenario, "--scenario"});
+  if (duration) overrides.push_back({"trial.duration", fmt::format("{}", *duration), "--duration"});
+  const obsloc::LoadedConfig cfg = obsloc::load_config(config_path, overrides);
+  const obsloc::TrialResult r = obsloc::run_trial(cfg, spec);
+  if (json) {
+    std::cout << obsloc::to_json(r).dump() << "\n";
+  } else {
+    const char* axes[3] = {"x", "y", "psi"};
+    std::cout << fmt::format("{} seed {}: ", r.controller, r.seed);
+    for (int a = 0; a < 3; ++a) {
+      const auto& m = r.metrics.axis[a];
+      std::cout << fmt::format("t_conv_{} {} rmse_{} {:.3f}  ", axes[a],
+                               m.t_conv ? fmt::format("{:.2f} s", *m.t_conv) : "never", axes[a],
+                               m.rmse_last);
+    }
+    std::cout << fmt::format("min_distance {:.3f} m, wall {:.3f} s\n", r.min_distance, r.wall_s);
+    if (!spec.log_path.empty()) std::cout << "log: " << spec.log_path << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"obsloc: range-based relative localization with observability-maximizing NMPC"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", obsloc::obsloc_version());
+
+  auto* config_cmd = app.add_subcommand("config", "print the embedded default configuration");
+  std::optional<std::string> config_check;
+  config_cmd->add_option("--check", config_check, "validate FILE and print the merged result");
+
+  auto* sim = app.add_subcommand("sim", "run one closed-loop trial");
+  obsloc::TrialSpec spec;
+  std::optional<std::string> sim_config;
+  std::string sim_scenario;
+  std::optional<double> sim_duration;
+  bool sim_json = false;
+  sim->add_option("--controller", spec.controller, "random or nmpc")
+      ->check(CLI::IsMember({"random", "nmpc"}))
+      ->capture_default_str();
+  sim->add_option("--seed", spec.seed, "trial seed")->capture_default_str();
+  sim->add_option("--duration", sim_duration, "trial length, s (overrides trial.duration)")
+      ->check(obsloc::tools::Finite)
+      ->check(CLI::PositiveNumber);
+  sim->add_option("--config", sim_config, "YAML file overriding any subset of the default")
+      ->check(CLI::ExistingFile);
+  sim->add_option("--scenario", sim_scenario, "localize or formation")
+      ->check(CLI::IsMember({"localize", "formation"}));
+  sim->add_option("--log", spec.log_path, "write the LCM event log here");
+  sim->add_option("--lcm", spec.lcm_url, "also publish live on this LCM URL (udpm://...?ttl=0)");
+  sim->add_option("--relative-yaw", spec.relative_yaw,
+                  "paper example: yaw_i = 0 and yaw_j = this (rad)")
+      ->check(obsloc::tools::Finite);
+  sim->add_flag("--json", sim_json, "print one JSON object of the trial's results");
+
+  obsloc::tools::CampaignOptions campaign_opts;
+  auto* campaign = app.add_subcommand("campaign", "run the paired Monte Carlo comparison");
+  obsloc::tools::add_campaign_options(*campaign, campaign_opts);
+  obsloc::tools::MergeOptions merge_opts;
+  auto* merge = app.add_subcommand("merge", "join shard directories into one campaign");
+  obsloc::tools::add_merge_options(*merge, merge_opts);
+  const auto live_cmds = obsloc::tools::add_live_commands(app);  // node, live, replay, export-csv
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // CLI11 prints the problem; every usage error exits 2 (as config errors), --help 0.
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+
+  try {
+    if (config_cmd->parsed()) {
+      if (config_check) {
+        std::cout << obsloc::load_config(*config_check).yaml;
+      } else {
+        std::cout << obsloc::default_config_yaml();
+      }
+      return 0;
+    }
+    if (sim->parsed()) return run_sim(sim_config, sim_scenario, spec, sim_duration, sim_json);
+    if (campaign->parsed()) return obsloc::tools::run_campaign(campaign_opts);
+    if (merge->parsed()) return obsloc::tools::run_merge(merge_opts);
+    if (const auto rc = live_cmds->run()) return *rc;
+  } catch (const obsloc::ConfigError& e) {
+    std::cerr << "obsloc: config error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "obsloc: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
