@@ -22,16 +22,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
+from obsloc_analysis import figures as F
+from obsloc_analysis import cli, logs, metrics, plot, report, stats
 
-from analysis import figures as F  # noqa: E402
-from analysis import cli, logs, metrics, plot, report, stats  # noqa: E402
+REPO = Path(__file__).resolve().parents[2]
 
 BUILD = Path(os.environ.get("OBSLOC_BUILD_DIR") or REPO / "build")
 OBSLOC = BUILD / "bin" / "obsloc"
-WRAPPER = REPO / "tools" / "obsloc-plot"
+WRAPPER = Path(sys.executable).with_name("obsloc-plot")  # the venv's console script
 DURATION = 8.0
 TRIALS = 2
 ALL_FIGURES = ["states_random", "states_nmpc", "errors_random", "errors_nmpc",
@@ -92,7 +90,7 @@ def campaign(data):
 
 @pytest.fixture(scope="session")
 def cli_campaign(data):
-    """The campaign plotted through tools/obsloc-plot with the default --out."""
+    """The campaign plotted through the obsloc-plot console script with the default --out."""
     r = _run([WRAPPER, data["campaign"]], env=_env(), cwd=data["root"])
     return r
 

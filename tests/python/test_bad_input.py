@@ -10,18 +10,15 @@ import os
 import pathlib
 import shutil
 import subprocess
-import sys
 import warnings
 
 import pytest
 
+from obsloc_analysis import cli, logs, plot
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 BUILD = pathlib.Path(os.environ.get("OBSLOC_BUILD_DIR", ROOT / "build"))
 OBSLOC = BUILD / "bin" / "obsloc"
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-from analysis import cli, logs, plot  # noqa: E402
 
 pytestmark = pytest.mark.skipif(not OBSLOC.exists(), reason=f"{OBSLOC} is not built")
 

@@ -1,4 +1,4 @@
-"""Tests of the paired comparison of two set-ups (analysis/compare.py, `obsloc-compare`).
+"""Tests of the paired comparison of two set-ups (obsloc_analysis/compare.py, `obsloc-compare`).
 
 Synthetic campaign directories (campaign.json + summary.csv in the CLI's column layout)
 with known differences: the statistics must find them, not find differences that are not
@@ -18,11 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
-
-from analysis import cli, compare  # noqa: E402
+from obsloc_analysis import cli, compare
 
 HEADER = ("controller,trial,seed,t_conv_x,t_conv_y,t_conv_psi,rmse_last5_x,rmse_last5_y,"
           "rmse_last5_psi,converged,solve_ms_median")
@@ -215,9 +211,9 @@ def test_cli_prints_the_table_writes_json_and_exits_2_on_bad_input(tmp_path, cap
 
 
 def test_the_tools_link_runs_the_comparison(tmp_path):
-    tool = REPO / "tools" / "obsloc-compare"
-    if not (REPO / ".venv" / "bin" / "python").exists():
-        pytest.skip("no project venv")
+    tool = Path(sys.executable).with_name("obsloc-compare")  # the venv's console script
+    if not tool.exists():
+        pytest.skip(f"{tool}: obsloc_analysis is not installed in this interpreter's venv")
     a = campaign(tmp_path / "a", rng_rows(10, 13))
     p = subprocess.run([str(tool), "--a", str(a), "--b", str(a), "--resamples", "200"],
                        capture_output=True, text=True, env={**os.environ})

@@ -1,5 +1,6 @@
-"""Command line: ``python -m analysis plot DIR|LOG [--out FIGDIR] [--trial K]`` and
-``python -m analysis compare --a DIR... --b DIR...`` (analysis/compare.py).
+"""Command line: ``obsloc-plot DIR|LOG [--out FIGDIR] [--trial K]`` and
+``obsloc-compare --a DIR... --b DIR...`` (compare.py), the console scripts of
+analysis/pyproject.toml; also ``python -m obsloc_analysis plot|compare ...``.
 
 Exit status: 0 when the figures and the report were written (figures the input cannot
 support are skipped with a one-line message on stderr); 1 when some logs of a directory
@@ -18,6 +19,7 @@ from pathlib import Path
 from typing import List, Optional
 
 PROG = "obsloc-plot"
+COMPARE_PROG = "obsloc-compare"
 
 
 def _say(msg: str, prog: str = PROG) -> None:
@@ -30,11 +32,11 @@ def _showwarning(message, category, filename, lineno, file=None, line=None):
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m analysis",
+    p = argparse.ArgumentParser(prog="python -m obsloc_analysis",
                                 description="Figures and report of obsloc runs.")
     sub = p.add_subparsers(dest="command", required=True)
     pl = sub.add_parser(
-        "plot", help="plot a campaign directory, a sim log or a live recording",
+        "plot", prog=PROG, help="plot a campaign directory, a sim log or a live recording",
         description="Plots whatever the input holds: a campaign directory (DIR/logs/...), "
                     "a single .lcmlog from 'obsloc sim --log', a log recorded by lcm-logger, "
                     "or a directory of logs. Writes PNG + PDF figures, report.md and "
@@ -53,7 +55,7 @@ def parser() -> argparse.ArgumentParser:
     pl.add_argument("--jobs", type=int, default=None,
                     help="processes reading logs (default: one per core)")
     cp = sub.add_parser(
-        "compare", help="paired comparison of two set-ups' campaigns",
+        "compare", prog=COMPARE_PROG, help="paired comparison of two set-ups' campaigns",
         description="Compares set-up B with set-up A trial by trial on campaigns run with the "
                     "same campaign seeds and trial counts (obsloc campaign --seed S, one "
                     "directory per seed and set-up): convergence counts with McNemar's "
@@ -76,6 +78,16 @@ def parser() -> argparse.ArgumentParser:
     cp.add_argument("--json", type=Path, default=None, metavar="FILE",
                     help="also write the figures as JSON here")
     return p
+
+
+def plot_main(argv: Optional[List[str]] = None) -> int:
+    """The ``obsloc-plot`` console script."""
+    return main(["plot", *(sys.argv[1:] if argv is None else argv)])
+
+
+def compare_main(argv: Optional[List[str]] = None) -> int:
+    """The ``obsloc-compare`` console script."""
+    return main(["compare", *(sys.argv[1:] if argv is None else argv)])
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -144,21 +156,21 @@ def _compare(args) -> int:
 
     if args.resamples < 100:
         _say(f"error: --resamples {args.resamples}: at least 100 are needed for a 95 % interval",
-             "obsloc-compare")
+             COMPARE_PROG)
         return 2
     try:
         a = compare.read_trials(args.labels[0], args.a, args.controller)
         b = compare.read_trials(args.labels[1], args.b, args.controller_b or args.controller)
         result = compare.compare(a, b, args.resamples, args.seed)
     except compare.CompareError as e:
-        _say(f"error: {e}", "obsloc-compare")
+        _say(f"error: {e}", COMPARE_PROG)
         return 2
     sys.stdout.write(compare.markdown(result))
     if args.json is not None:
         try:
             args.json.write_text(json.dumps(result, indent=1) + "\n")
         except OSError as e:
-            _say(f"error: {args.json}: {e.strerror or e}", "obsloc-compare")
+            _say(f"error: {args.json}: {e.strerror or e}", COMPARE_PROG)
             return 2
     return 0
 

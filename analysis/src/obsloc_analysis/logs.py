@@ -28,7 +28,15 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 import yaml
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+
+def _repo_root() -> Optional[Path]:
+    """The obsloc checkout this package runs from (an editable install: analysis/src/...),
+    or None for an installed copy."""
+    root = Path(__file__).resolve().parents[3]
+    return root if (root / "analysis" / "pyproject.toml").is_file() else None
+
+
+REPO_ROOT = _repo_root()
 LCM_SYNC = b"\xed\xa1\xda\x01"
 
 
@@ -44,13 +52,22 @@ class LogContentWarning(UserWarning):
     """A log's content is odd (undecodable messages, duplicated times, ...)."""
 
 
-def build_dir() -> Path:
-    return Path(os.environ.get("OBSLOC_BUILD_DIR") or REPO_ROOT / "build")
+def build_dir() -> Optional[Path]:
+    """$OBSLOC_BUILD_DIR, else the checkout's build/ (None for an installed copy)."""
+    env = os.environ.get("OBSLOC_BUILD_DIR")
+    if env:
+        return Path(env)
+    return REPO_ROOT / "build" if REPO_ROOT is not None else None
 
 
-def lcmtypes_dir() -> Path:
+def lcmtypes_dir() -> Optional[Path]:
+    """Where the generated ``obsloc`` LCM Python package is: $OBSLOC_LCMTYPES_PYTHON, else
+    BUILD/lcmtypes/python (BUILD: $OBSLOC_BUILD_DIR or the checkout's build/)."""
     env = os.environ.get("OBSLOC_LCMTYPES_PYTHON")
-    return Path(env) if env else build_dir() / "lcmtypes" / "python"
+    if env:
+        return Path(env)
+    build = build_dir()
+    return build / "lcmtypes" / "python" if build is not None else None
 
 
 _TYPES = None
@@ -61,6 +78,16 @@ def types():
     global _TYPES
     if _TYPES is None:
         path = lcmtypes_dir()
+        if path is None:
+            raise LogError(
+                "generated LCM Python types: this obsloc_analysis is not installed from an obsloc "
+                "checkout, so there is no default build/; set OBSLOC_LCMTYPES_PYTHON to the "
+                "build's lcmtypes/python")
+        if not (path / "obsloc" / "__init__.py").is_file():
+            raise LogError(
+                f"{path}: generated LCM Python types not found (no obsloc/__init__.py); build "
+                "the project (tools/scripts/setup.sh) or set OBSLOC_LCMTYPES_PYTHON to the "
+                "build's lcmtypes/python")
         if str(path) not in sys.path:
             sys.path.insert(0, str(path))
         try:
@@ -580,6 +607,7 @@ def load(path, decode: Sequence[str] = DEFAULT_DECODE, jobs: Optional[int] = Non
         if not files:
             raise LogError(f"{path}: neither a campaign directory nor a directory of LCM logs")
 
+    types()  # missing generated types: one error, not one per log
     by_ctrl: Dict[str, List[TrialLog]] = {}
     for f, (t, err, _) in zip(files, _read_many(files, decode, jobs)):
         if t is None:

@@ -1,4 +1,4 @@
-"""``python -m analysis plot``: every figure the input supports, plus report.md/json.
+"""``obsloc-plot``: every figure the input supports, plus report.md/json.
 
 What the input lacks is said in one line per figure (returned in ``PlotResult.skipped``
 and printed on stderr by the CLI); nothing missing is fatal.

@@ -1,7 +1,0 @@
-"""python -m analysis plot DIR|LOG [--out FIGDIR] [--trial K]"""
-
-import sys
-
-from .cli import main
-
-sys.exit(main())
