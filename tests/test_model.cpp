@@ -5,6 +5,7 @@
 #include <Eigen/SVD>
 
 #include "obsloc/model/observability.hpp"
+#include "obsloc/model/range_model.hpp"
 #include "obsloc/model/relative_model.hpp"
 #include "obsloc/model/rng.hpp"
 

@@ -55,7 +55,7 @@ TEST(NmpcCosts, AnalyticJacobiansMatchNumericDifferentiation) {
   for (int trial = 0; trial < 20; ++trial) {
     auto r = [&](double lo, double hi) { return rng.uniform(lo, hi); };
     // Positions p_k = [x, y]; the horizon's yaw psi is data the residuals read.
-    const Heading psi(r(-3, 3));
+    const Rotation2d psi(r(-3, 3));
     std::vector<double> x{r(-3, 3), r(-3, 3)}, u{r(-2, 2), r(-2, 2), r(-2, 2), r(-2, 2)};
     std::vector<double> x1{r(-3, 3), r(-3, 3)}, u1{r(-2, 2), r(-2, 2), r(-2, 2), r(-2, 2)};
     expect_jacobians_match(DynamicsResidual(0.02, 1e4, &psi), {x, u, x1}, "8b");
@@ -84,7 +84,7 @@ TEST(NmpcCosts, AnalyticJacobiansMatchNumericDifferentiation) {
 // The stage block writes its parts' Jacobians in place: every entry of a requested block is
 // written (Ceres' buffers are not zeroed), and a block held constant (nullptr) changes nothing.
 TEST(NmpcCosts, StageCostWritesEveryJacobianEntry) {
-  const Heading psi(0.7);
+  const Rotation2d psi(0.7);
   const Eigen::Vector2d ref(1.0, 1.0), lo(-0.04, -0.04), hi(0.02, 0.02);
   const double w = std::sqrt(2.0);
   StageCost stage(std::make_unique<DynamicsResidual>(0.02, 1e4, &psi));
@@ -120,7 +120,7 @@ TEST(NmpcCosts, StageCostWritesEveryJacobianEntry) {
 
 TEST(NmpcCosts, ObservabilityResidualUsesTheAbsoluteValue) {
   const double psi = 0.3;
-  const Heading heading(psi);
+  const Rotation2d heading(psi);
   ObservabilityResidual r(0.021, 0.001, 1.0, &heading);
   const State x(1.0, 0.5, psi);
   PlanarInput v(1.0, 0.2, -0.3, 1.1);

@@ -4,6 +4,7 @@
 # the observability matrix: no Ceres library, no solver.
 add_library(obsloc_model STATIC
   src/observability.cpp
+  src/range_model.cpp
   src/relative_model.cpp
   src/rng.cpp)
 target_include_directories(obsloc_model PUBLIC include)

@@ -10,6 +10,8 @@
 
 #include "nmpc_costs.hpp"
 #include "obsloc/model/observability.hpp"
+#include "obsloc/model/relative_model.hpp"
+#include "obsloc/model/rotation.hpp"
 #include "obsloc/control/task.hpp"
 
 namespace obsloc {
@@ -153,10 +155,10 @@ bool NmpcController::shift_plan(std::int64_t step, const Eigen::Vector3d& planne
 // x_{k+1} = x_k + f(x_k, u_k) dt (eq. 1 with zero yaw rates), clipped to 8f when 8f is a
 // Ceres bound (Ceres needs a feasible start).
 Eigen::Vector3d NmpcController::next_state(const Eigen::Vector3d& x, const Eigen::Vector4d& v) const {
-  const double c = std::cos(x[2]), s = std::sin(x[2]);
+  const Eigen::Vector2d f = relative_velocity(Rotation2d(x[2]), v[0], v[1], v[2], v[3]);
   Eigen::Vector3d next = x;
-  next[0] += params_.dt * (c * v[2] - s * v[3] - v[0]);
-  next[1] += params_.dt * (s * v[2] + c * v[3] - v[1]);
+  next[0] += params_.dt * f[0];
+  next[1] += params_.dt * f[1];
   if (params_.position_bound_weight <= 0.0) {
     next[0] = std::clamp(next[0], params_.p_min, params_.p_max);
     next[1] = std::clamp(next[1], params_.p_min, params_.p_max);
@@ -177,7 +179,7 @@ void NmpcController::prepare(const ControllerInput& in) {
   if (in.covariance.topLeftCorner<2, 2>().trace() < params_.saturate_above_trace_P) {
     x_[0].head<2>() = in.estimate.head<2>();  // converged: no blind spot outside the box
   }
-  psi_.set(x_[0][2]);  // constant over the horizon (zero yaw rates)
+  psi_ = Rotation2d(x_[0][2]);  // constant over the horizon (zero yaw rates)
   // 8f: a plan from an x_0 outside the box cannot be inside it at once; the penalty would
   // then close a dynamics gap (8b) rather than fly back, and the pair would keep drifting
   // away (measured: 72 m). So stage k's bounds are the box widened to x_0 minus what robot
@@ -327,8 +329,8 @@ void NmpcController::fill_violations(ControllerStatus& status) const {
   for (int k = 0; k < params_.horizon; ++k) {
     const Eigen::Vector3d& x = x_[k];
     const Eigen::Vector4d& v = u_[k];
-    const double c = std::cos(x[2]), s = std::sin(x[2]);
-    const Eigen::Vector3d f(c * v[2] - s * v[3] - v[0], s * v[2] + c * v[3] - v[1], 0.0);
+    const Eigen::Vector2d v_rel = relative_velocity(Rotation2d(x[2]), v[0], v[1], v[2], v[3]);
+    const Eigen::Vector3d f(v_rel[0], v_rel[1], 0.0);
     dyn = std::max(dyn, (x_[k + 1] - x - f * params_.dt).cwiseAbs().maxCoeff());
   }
   for (int k = 1; k <= params_.horizon; ++k) {

@@ -12,16 +12,16 @@ namespace obsloc {
 using RowMajor2x2 = Eigen::Matrix<double, 2, 2, Eigen::RowMajor>;
 using RowMajor2x4 = Eigen::Matrix<double, 2, 4, Eigen::RowMajor>;
 
-DynamicsResidual::DynamicsResidual(double dt, double weight, const Heading* psi)
+DynamicsResidual::DynamicsResidual(double dt, double weight, const Rotation2d* psi)
     : dt_(dt), sqrt_w_(std::sqrt(weight)), psi_(psi) {}
 
 bool DynamicsResidual::Evaluate(double const* const* p, double* r, double** J) const {
   const Eigen::Map<const Eigen::Vector2d> pos(p[0]);
   const Eigen::Map<const Eigen::Vector4d> v(p[1]);
   const Eigen::Map<const Eigen::Vector2d> pos_next(p[2]);
-  const double c = psi_->cos, s = psi_->sin;
+  const double c = psi_->cos(), s = psi_->sin();
   // Eq. 1 with zero yaw rates (psi constant).
-  const Eigen::Vector2d f(c * v[2] - s * v[3] - v[0], s * v[2] + c * v[3] - v[1]);
+  const Eigen::Vector2d f = relative_velocity(*psi_, v[0], v[1], v[2], v[3]);
   Eigen::Map<Eigen::Vector2d>{r} = sqrt_w_ * (pos_next - pos - f * dt_);
   if (J == nullptr) return true;
   if (J[0] != nullptr) Eigen::Map<RowMajor2x2>{J[0]} = -sqrt_w_ * RowMajor2x2::Identity();
@@ -36,14 +36,14 @@ bool DynamicsResidual::Evaluate(double const* const* p, double* r, double** J) c
 }
 
 ObservabilityResidual::ObservabilityResidual(double a_O, double eps_O, double w_O,
-                                             const Heading* psi, int distance_power)
+                                             const Rotation2d* psi, int distance_power)
     : a_O_(a_O), eps_O_(eps_O), sqrt_w_(std::sqrt(w_O)), psi_(psi), power_(distance_power) {}
 
 bool ObservabilityResidual::Evaluate(double const* const* p, double* r, double** J) const {
   const Eigen::Map<const Eigen::Vector2d> x(p[0]);
   const PlanarInput v(p[1][0], p[1][1], p[1][2], p[1][3]);
   Eigen::Matrix<double, 1, 7> grad;
-  double f = f_O(x[0], x[1], psi_->cos, psi_->sin, v, J != nullptr ? &grad : nullptr);
+  double f = f_O(x[0], x[1], *psi_, v, J != nullptr ? &grad : nullptr);
   if (power_ > 0) {
     // g = f / d^k, grad g = grad f / d^k - k f / d^(k+2) [x, y, 0, ...].
     const double d2 = std::max(x[0] * x[0] + x[1] * x[1], 1e-12);

@@ -14,7 +14,7 @@
 #include <ceres/cost_function.h>
 #include <ceres/sized_cost_function.h>
 
-#include "obsloc/model/heading.hpp"
+#include "obsloc/model/rotation.hpp"
 
 namespace obsloc {
 
@@ -22,13 +22,13 @@ namespace obsloc {
 // Parameters: p_k, u_k, p_{k+1}.
 class DynamicsResidual final : public ceres::SizedCostFunction<2, 2, 4, 2> {
  public:
-  DynamicsResidual(double dt, double weight, const Heading* psi);
+  DynamicsResidual(double dt, double weight, const Rotation2d* psi);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
  private:
   double dt_, sqrt_w_;
-  const Heading* psi_;
+  const Rotation2d* psi_;
 };
 
 // J_O (eq. 10): sqrt(w_O) a_O / (|f_O(x_k, u_k)| + eps_O). The absolute value: eq. 10 as
@@ -41,14 +41,14 @@ class DynamicsResidual final : public ceres::SizedCostFunction<2, 2, 4, 2> {
 // bearing rate of p, which is what the tangential accuracy needs; f_O alone grows with d.
 class ObservabilityResidual final : public ceres::SizedCostFunction<1, 2, 4> {
  public:
-  ObservabilityResidual(double a_O, double eps_O, double w_O, const Heading* psi,
+  ObservabilityResidual(double a_O, double eps_O, double w_O, const Rotation2d* psi,
                         int distance_power = 0);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
  private:
   double a_O_, eps_O_, sqrt_w_;
-  const Heading* psi_;
+  const Rotation2d* psi_;
   int power_;
 };
 

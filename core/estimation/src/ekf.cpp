@@ -3,6 +3,7 @@
 
 #include "obsloc/model/angles.hpp"
 #include "obsloc/estimation/range_update.hpp"
+#include "obsloc/model/range_model.hpp"
 #include "obsloc/model/relative_model.hpp"
 
 namespace obsloc {

@@ -1,25 +1,23 @@
-// Jacobians and discretization of the relative model (eq. 1-3).
+// Jacobians and discretization of the relative kinematics (eq. 1, 3).
 #include "obsloc/model/relative_model.hpp"
 
 namespace obsloc {
 
 Eigen::Matrix3d relative_dynamics_jacobian_state(const State& x, const Input& u) {
-  const double c = std::cos(x[2]);
-  const double s = std::sin(x[2]);
+  const Eigen::Vector2d dw = Rotation2d(x[2]).rotate_derivative(u[kVjx], u[kVjy]);  // d(R v_j)/dpsi
   Eigen::Matrix3d a;
-  a << 0.0, u[kRi], -s * u[kVjx] - c * u[kVjy],
-      -u[kRi], 0.0, c * u[kVjx] - s * u[kVjy],
+  a << 0.0, u[kRi], dw[0],
+      -u[kRi], 0.0, dw[1],
       0.0, 0.0, 0.0;
   return a;
 }
 
 Eigen::Matrix<double, 3, 6> relative_dynamics_jacobian_input(const State& x, const Input& /*u*/) {
-  const double c = std::cos(x[2]);
-  const double s = std::sin(x[2]);
+  const Eigen::Matrix2d R = Rotation2d(x[2]).matrix();
   Eigen::Matrix<double, 3, 6> b;
-  //    vix   viy   ri     vjx  vjy  rj
-  b << -1.0, 0.0, x[1], c, -s, 0.0,
-       0.0, -1.0, -x[0], s, c, 0.0,
+  //    vix   viy   ri     vjx      vjy      rj
+  b << -1.0, 0.0, x[1], R(0, 0), R(0, 1), 0.0,
+       0.0, -1.0, -x[0], R(1, 0), R(1, 1), 0.0,
        0.0, 0.0, -1.0, 0.0, 0.0, 1.0;
   return b;
 }
@@ -34,12 +32,6 @@ Eigen::Matrix3d prediction_jacobian_state(const State& x, const Input& u, double
 
 Eigen::Matrix<double, 3, 6> prediction_jacobian_input(const State& x, const Input& u, double dt) {
   return relative_dynamics_jacobian_input(x, u) * dt;
-}
-
-Eigen::RowVector3d range_jacobian(const State& x, double dh) {
-  const double d = range_model(x, dh);
-  if (!(d > 0.0)) return Eigen::RowVector3d::Zero();
-  return Eigen::RowVector3d(x[0] / d, x[1] / d, 0.0);
 }
 
 }  // namespace obsloc

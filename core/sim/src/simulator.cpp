@@ -5,7 +5,8 @@
 #include <cmath>
 
 #include "obsloc/model/angles.hpp"
-#include "obsloc/model/relative_model.hpp"
+#include "obsloc/model/range_model.hpp"
+#include "obsloc/model/rotation.hpp"
 
 namespace obsloc {
 namespace {
@@ -21,9 +22,9 @@ Pose draw_pose(Rng& rng, const SimParams& p, double height) {
 
 // Exact for constant velocity and zero yaw rate; first order in the yaw rate otherwise.
 void fly(Pose& pose, double vx, double vy, double r, double dt) {
-  const double c = std::cos(pose.yaw), s = std::sin(pose.yaw);
-  pose.x += (c * vx - s * vy) * dt;
-  pose.y += (s * vx + c * vy) * dt;
+  const Eigen::Vector2d v_world = Rotation2d(pose.yaw).rotate(vx, vy);
+  pose.x += v_world[0] * dt;
+  pose.y += v_world[1] * dt;
   pose.yaw += r * dt;
 }
 
@@ -70,9 +71,8 @@ Measurements Simulator::step(const Input& u) {
 }
 
 State relative_state(const Pose& i, const Pose& j) {
-  const double c = std::cos(i.yaw), s = std::sin(i.yaw);
-  const double dx = j.x - i.x, dy = j.y - i.y;
-  return State(c * dx + s * dy, -s * dx + c * dy, wrap_angle(j.yaw - i.yaw));
+  const Eigen::Vector2d p = Rotation2d(i.yaw).unrotate(j.x - i.x, j.y - i.y);  // R(yaw_i)^T (p_j - p_i)
+  return State(p[0], p[1], wrap_angle(j.yaw - i.yaw));
 }
 
 State Simulator::relative_truth() const { return relative_state(pose_i_, pose_j_); }

@@ -16,7 +16,7 @@
 #include <Eigen/Core>
 
 #include "obsloc/control/controller.hpp"
-#include "obsloc/model/heading.hpp"
+#include "obsloc/model/rotation.hpp"
 #include "obsloc/control/nmpc_params.hpp"
 
 namespace ceres {
@@ -85,7 +85,7 @@ class NmpcController : public Controller {
   double control_dt_;
   std::unique_ptr<ceres::Problem> problem_;
   std::vector<Eigen::Vector3d> x_;       // x_0 .. x_N; [x, y] of each is a parameter block
-  Heading psi_;                          // the horizon's relative yaw (residual data)
+  Rotation2d psi_{0.0};                  // R(psi) of the horizon's relative yaw (residual data)
   std::int64_t last_step_ = -1;          // the step of the current plan
   std::vector<Eigen::Vector4d> u_;       // u_0 .. u_{N-1} (parameter blocks)
   std::vector<Eigen::Vector4d> shifted_; // the warm start: the fallback plan

@@ -5,7 +5,10 @@
 #include <Eigen/Core>
 #include <ceres/jet.h>
 
+#include "obsloc/model/jet_scalar.hpp"
+#include "obsloc/model/range_model.hpp"
 #include "obsloc/model/relative_model.hpp"
+#include "obsloc/model/rotation.hpp"
 #include "obsloc/model/types.hpp"
 
 namespace obsloc {
@@ -16,9 +19,9 @@ double f_O(const State& x, const PlanarInput& v);
 
 // f_O and its gradient with respect to z = [x, y, psi, v_i^x, v_i^y, v_j^x, v_j^y].
 double f_O(const State& x, const PlanarInput& v, Eigen::Matrix<double, 1, 7>* gradient);
-// The same with c = cos(psi), s = sin(psi) given (the NMPC's residuals: psi is fixed over
-// a solve, so its cosine and sine are computed once).
-double f_O(double px, double py, double c, double s, const PlanarInput& v,
+// The same with R(psi) given (the NMPC's residuals: psi is fixed over a solve, so its
+// rotation is computed once).
+double f_O(double px, double py, const Rotation2d& R, const PlanarInput& v,
            Eigen::Matrix<double, 1, 7>* gradient);
 
 // x as jets of its own scalar type with unit derivatives along each coordinate.
