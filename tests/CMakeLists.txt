@@ -1,6 +1,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 add_subdirectory(fuzz)
+add_subdirectory(layers)
 # Every tests/test_*.cpp is part of the GoogleTest suite.
 file(GLOB OBSLOC_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(obsloc_tests ${OBSLOC_TEST_SOURCES})

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "fixed_seed_trials.hpp"
+#include "obsloc/estimation/range_measurement.hpp"
 #include "obsloc/model/angles.hpp"
 #include "obsloc/estimation/bias_ekf.hpp"
 #include "obsloc/io/config.hpp"
@@ -49,7 +50,7 @@ TEST(BiasEkf, WithoutBiasUncertaintyItIsThePaperFilter) {
     const Measurements m = flight.step(k);
     plain.predict(m.velocities, c.trial.dt);
     augmented.predict(m.velocities, c.trial.dt);
-    const RangeUpdate a = plain.update_range(m.range, 0.0), b = augmented.update_range(m.range, 0.0);
+    const MeasurementUpdate a = plain.update(range_measurement(m.range, 0.0, plain.params())), b = augmented.update(range_measurement(m.range, 0.0, augmented.params()));
     ASSERT_NEAR(a.innovation, b.innovation, 1e-9) << k;  // round-off only
   }
   EXPECT_LT((plain.state() - augmented.state()).norm(), 1e-9);
@@ -77,8 +78,8 @@ TEST(BiasEkf, EstimatesWhatTheOdometryBiasesAddToTheRelativeMotion) {
       const Measurements m = flight.step(k);
       plain.predict(m.velocities, c.trial.dt);
       augmented.predict(m.velocities, c.trial.dt);
-      plain.update_range(m.range, 0.0);
-      augmented.update_range(m.range, 0.0);
+      plain.update(range_measurement(m.range, 0.0, plain.params()));
+      augmented.update(range_measurement(m.range, 0.0, augmented.params()));
       if (k >= 3000) {
         sq_plain += (plain.state() - sim.relative_truth()).head<2>().squaredNorm();
         sq_augmented += (augmented.state() - sim.relative_truth()).head<2>().squaredNorm();

@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
+#include "obsloc/estimation/range_measurement.hpp"
 #include "obsloc/model/angles.hpp"
 #include "obsloc/io/config.hpp"
 #include "obsloc/estimation/ekf.hpp"
@@ -52,7 +53,7 @@ TEST(Ekf, ConvergesFromAWrongStartOnNoiseFreeExcitingMotion) {
     for (int k = 0; k < 4000; ++k) {
       const Measurements m = f.step(k);
       ekf.predict(m.velocities, c.trial.dt);
-      ekf.update_range(m.range, m.height_j - m.height_i);
+      ekf.update(range_measurement(m.range, m.height_j - m.height_i, ekf.params()));
     }
     const Eigen::Vector3d e = error_of(ekf.state(), f.sim.relative_truth());
     EXPECT_LT(e.head<2>().norm(), 0.03 * e0.head<2>().norm()) << "seed " << seed;
@@ -78,7 +79,7 @@ TEST(Ekf, NeesOverFiftySeededRunsIsInsideTheChiSquareBand) {
     for (int k = 0; k < steps; ++k) {
       const Measurements m = f.step(k);
       ekf.predict(m.velocities, c.trial.dt);
-      ekf.update_range(m.range, m.height_j - m.height_i);
+      ekf.update(range_measurement(m.range, m.height_j - m.height_i, ekf.params()));
       const Eigen::Vector3d e = error_of(ekf.state(), f.sim.relative_truth());
       mean_nees[k] += e.dot(ekf.covariance().inverse() * e) / runs;
     }
@@ -104,7 +105,7 @@ TEST(Ekf, CovarianceStaysSymmetricPositiveDefiniteOverLongRuns) {
   for (int k = 0; k < 100000; ++k) {  // 1000 s
     const Measurements m = f.step(k);
     ekf.predict(m.velocities, c.trial.dt);
-    ekf.update_range(m.range, m.height_j - m.height_i);
+    ekf.update(range_measurement(m.range, m.height_j - m.height_i, ekf.params()));
     const Covariance& P = ekf.covariance();
     worst_asymmetry = std::max(worst_asymmetry, (P - P.transpose()).cwiseAbs().maxCoeff());
     if (k % 100 == 0) {
@@ -139,14 +140,14 @@ TEST(Ekf, MahalanobisGateRejectsAnOutlierOnlyWhenEnabled) {
   const Covariance P0 = Eigen::Vector3d(0.05, 0.05, 0.01).asDiagonal();
   gated.reset(State(3.0, 0.0, 0.0), P0);
   open.reset(State(3.0, 0.0, 0.0), P0);
-  const RangeUpdate g = gated.update_range(8.0, 0.0);  // 5 m too long: NLOS-like
-  const RangeUpdate o = open.update_range(8.0, 0.0);
+  const MeasurementUpdate g = gated.update(range_measurement(8.0, 0.0, gated.params()));  // 5 m too long: NLOS-like
+  const MeasurementUpdate o = open.update(range_measurement(8.0, 0.0, open.params()));
   EXPECT_TRUE(g.gated);
   EXPECT_FALSE(g.used);
   EXPECT_EQ(gated.state(), State(3.0, 0.0, 0.0));
   EXPECT_TRUE(o.used);
   EXPECT_GT(open.state()[0], 3.5);
-  const RangeUpdate ok = gated.update_range(3.05, 0.0);  // a plausible range passes
+  const MeasurementUpdate ok = gated.update(range_measurement(3.05, 0.0, gated.params()));  // a plausible range passes
   EXPECT_TRUE(ok.used);
 }
 
@@ -160,7 +161,7 @@ TEST(EkfBank, ConvergesFromTheZeroPriorOverSeeds) {
     for (int k = 0; k < 2000; ++k) {  // 20 s
       const Measurements m = f.step(k);
       bank.predict(m.velocities, c.trial.dt);
-      bank.update_range(m.range, m.height_j - m.height_i);
+      bank.update(range_measurement(m.range, m.height_j - m.height_i, c.ekf));
       max_hypotheses = std::max(max_hypotheses, bank.hypotheses());
     }
     const Eigen::Vector3d e = error_of(bank.state(), f.sim.relative_truth());
@@ -175,7 +176,7 @@ TEST(EkfBank, StartsOnTheFirstRangeCircle) {
   Config c = default_config();
   EkfBank bank(c.estimator, c.ekf);
   EXPECT_EQ(bank.state(), c.ekf.initial_state);  // before any range: the prior
-  bank.update_range(2.5, 0.0);
+  bank.update(range_measurement(2.5, 0.0, c.ekf));
   EXPECT_NEAR(bank.state().head<2>().norm(), 2.5, 0.05);
   EXPECT_EQ(bank.hypotheses(), c.estimator.bearings * c.estimator.yaws);
 }
@@ -200,7 +201,7 @@ Kidnapped kidnap(const Config& c, std::uint64_t seed) {
     bank.predict(m.velocities, c.trial.dt);
     const long before = bank.restarts();
     const State estimate_before = bank.state();
-    bank.update_range(m.range, m.height_j - m.height_i);
+    bank.update(range_measurement(m.range, m.height_j - m.height_i, c.ekf));
     if (bank.restarts() > before) {
       // The new bank holds every initial hypothesis and, reported, the one it had.
       out.restart_kept_estimate &=
@@ -277,7 +278,7 @@ TEST(EkfBank, GatedRangesOfAnNlosBurstDoNotRestartIt) {
       const Measurements m = f.step(k);
       const double bias = (k >= 2000 && k < 2300) ? 1.0 : 0.0;
       bank.predict(m.velocities, c.trial.dt);
-      gated += bank.update_range(m.range + bias, m.height_j - m.height_i).gated ? 1 : 0;
+      gated += bank.update(range_measurement(m.range + bias, m.height_j - m.height_i, c.ekf)).gated ? 1 : 0;
     }
     EXPECT_GT(gated, 250) << "seed " << seed;  // the burst was gated
     EXPECT_EQ(bank.restarts(), 0) << "seed " << seed;
@@ -326,7 +327,7 @@ TEST(EkfBank, DoesNotRestartOnConsistentData) {
     for (int k = 0; k < 6000; ++k) {
       const Measurements m = f.step(k);
       bank.predict(m.velocities, c.trial.dt);
-      bank.update_range(m.range, m.height_j - m.height_i);
+      bank.update(range_measurement(m.range, m.height_j - m.height_i, c.ekf));
     }
     EXPECT_EQ(bank.restarts(), 0) << "seed " << seed;
   }

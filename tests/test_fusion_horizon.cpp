@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "fixed_seed_trials.hpp"
+#include "obsloc/estimation/range_measurement.hpp"
 #include "obsloc/io/config.hpp"
 #include "obsloc/estimation/fusion_horizon.hpp"
 #include "obsloc/sim/simulator.hpp"
@@ -136,9 +137,9 @@ TEST(FusionHorizon, LagZeroIsTheEstimatorFusedOnArrival) {
   Simulator sim(c.sim, 5);
   for (int k = 0; k < 500; ++k) {
     const Measurements m = sim.step(command_at(k));
-    const RangeUpdate a = fusion.step(k + 1, m, command_at(k));
+    const MeasurementUpdate a = fusion.step(k + 1, m, command_at(k));
     plain->predict(m.velocities, c.trial.dt);  // the delayed zeros and ranges, as current
-    const RangeUpdate b = m.has_range ? plain->update_range(m.range, m.height_j - m.height_i) : RangeUpdate{};
+    const MeasurementUpdate b = m.has_range ? plain->update(range_measurement(m.range, m.height_j - m.height_i, c.ekf)) : MeasurementUpdate{};
     ASSERT_EQ(a.used, b.used) << k;
     ASSERT_EQ(fusion.state(), plain->state()) << k;
     ASSERT_EQ(fusion.covariance(), plain->covariance()) << k;

@@ -1,5 +1,5 @@
 // The fuzz targets (tests/fuzz/) run on every committed input: the seed corpus (valid
-// examples) and the regression inputs (crashes libFuzzer found, fixed since). Same code as the
+// examples, and core/config/default.yaml for the config target) and the regression inputs (crashes libFuzzer found, fixed since). Same code as the
 // libFuzzer build, compiled here with the project's compiler, so no clang is needed; in the
 // sanitizer build the inputs also run under ASan + UBSan.
 #include <gtest/gtest.h>
@@ -22,6 +22,9 @@ using TargetFn = void (*)(const std::uint8_t*, std::size_t);
 std::vector<fs::path> inputs_of(const std::string& kind, const std::string& target) {
   std::vector<fs::path> out;
   const fs::path dir = fs::path(OBSLOC_SOURCE_DIR) / "tests" / "fuzz" / kind / target;
+  if (kind == "corpus" && target == "fuzz_config") {  // the default itself, not a copy of it
+    out.push_back(fs::path(OBSLOC_SOURCE_DIR) / "core" / "config" / "default.yaml");
+  }
   if (!fs::is_directory(dir)) return out;
   for (const auto& e : fs::directory_iterator(dir))
     if (e.is_regular_file() && e.path().filename() != "README.md") out.push_back(e.path());

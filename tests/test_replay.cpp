@@ -10,6 +10,7 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "obsloc/estimation/range_measurement.hpp"
 #include "obsloc/io/config.hpp"
 #include "obsloc/app/estimator_runner.hpp"
 #include "obsloc/io/flight_log.hpp"
@@ -272,9 +273,9 @@ TEST(EstimatorRunner, SplitsLongIntervalsAndReportsOutages) {
 
   // The split prediction equals predicting the sub-steps by hand.
   auto est = make_estimator(cfg.config.estimator, cfg.config.ekf);
-  est->update_range(3.0, 0.0);
+  est->update(range_measurement(3.0, 0.0, cfg.config.ekf));
   est->predict(u, 0.01);
-  est->update_range(3.0, 0.0);
+  est->update(range_measurement(3.0, 0.0, cfg.config.ekf));
   EstimatorRunner r2(cfg.config, 0.5);
   r2.advance(0, u, 0.0, 3.0);
   r2.advance(10000, u, 0.0, 3.0);

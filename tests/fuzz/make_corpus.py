@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Writes the fuzzers' seed corpus (tests/fuzz/corpus/<target>/) and dictionaries.
 
-Seeds are small valid inputs: the default configuration and a few overrides, a few flight-CSV
+Seeds are small valid inputs: a few configuration overrides (the default configuration is
+read from core/config/default.yaml by the runners), a few flight-CSV
 files, one encoded message of each obsloc LCM type (with the Python types lcm-gen makes in
 the build). Rerun after changing the formats and commit the result:
     .venv/bin/python tests/fuzz/make_corpus.py [BUILD_DIR]
@@ -25,8 +26,9 @@ def write(target, name, data):
 
 
 # --- fuzz_config ---------------------------------------------------------------------------
+# The default configuration itself is a seed too, read from core/config/default.yaml where it is
+# used (tests/test_fuzz_inputs.cpp, tools/scripts/fuzz.sh): no committed copy to keep in step.
 default_yaml = (root / "core" / "config" / "default.yaml").read_text()
-write("fuzz_config", "default.yaml", default_yaml)
 write("fuzz_config", "short-trial.yaml", "trial:\n  duration: 5.0\n  dt: 0.02\n")
 write("fuzz_config", "flow-style.yaml", "estimator: {kind: single}\nnmpc: {horizon: 25, x_lower: [-5, -5, -10]}\n")
 write("fuzz_config", "formation.yaml", "task:\n  scenario: formation\n  formation: [2.0, 0.5]\n  w_C: 1.0\n")

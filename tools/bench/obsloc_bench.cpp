@@ -17,6 +17,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "obsloc/estimation/range_measurement.hpp"
 #include "obsloc/io/config.hpp"
 #include "obsloc/estimation/estimator.hpp"
 #include "obsloc/sim/metrics.hpp"
@@ -89,7 +90,7 @@ HorizonResult closed_loop(Config cfg, int horizon, std::uint64_t seed, int steps
     }
     const obsloc::Measurements m = sim.step(u);
     estimator->predict(m.velocities, cfg.trial.dt);
-    if (m.has_range) estimator->update_range(m.range, m.height_j - m.height_i);
+    if (m.has_range) estimator->update(obsloc::range_measurement(m.range, m.height_j - m.height_i, cfg.ekf));
   }
   out.trial_wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() - conv_time;

@@ -1,6 +1,7 @@
 // obsloc_microbench: Google Benchmark timings of the hot pieces of a control step.
 #include <benchmark/benchmark.h>
 
+#include "obsloc/estimation/range_measurement.hpp"
 #include "obsloc/io/config.hpp"
 #include "obsloc/estimation/ekf.hpp"
 #include "obsloc/estimation/ekf_bank.hpp"
@@ -32,7 +33,7 @@ void BM_EkfStep(benchmark::State& state) {
   const obsloc::Measurements m = sim.step(obsloc::to_input(obsloc::PlanarInput(1, 0.5, -0.5, 1)));
   for (auto _ : state) {
     ekf.predict(m.velocities, c.trial.dt);
-    benchmark::DoNotOptimize(ekf.update_range(m.range, 0.0));
+    benchmark::DoNotOptimize(ekf.update(obsloc::range_measurement(m.range, 0.0, ekf.params())));
   }
 }
 BENCHMARK(BM_EkfStep);
@@ -46,10 +47,10 @@ void BM_BankStep(benchmark::State& state) {
   for (auto _ : state) {
     state.PauseTiming();
     Bank bank(c.estimator, c.ekf);
-    bank.update_range(m.range, 0.0);
+    bank.update(obsloc::range_measurement(m.range, 0.0, c.ekf));
     state.ResumeTiming();
     bank.predict(m.velocities, c.trial.dt);
-    benchmark::DoNotOptimize(bank.update_range(m.range, 0.0));
+    benchmark::DoNotOptimize(bank.update(obsloc::range_measurement(m.range, 0.0, c.ekf)));
   }
 }
 BENCHMARK_TEMPLATE(BM_BankStep, obsloc::EkfBank);

@@ -37,6 +37,7 @@ for t in "${targets[@]}"; do
   corpus="$work/$name"
   mkdir -p "$corpus" "fuzz-crashes/$name"
   cp tests/fuzz/corpus/"$name"/* "$corpus"/
+  [ "$name" != fuzz_config ] || cp core/config/default.yaml "$corpus"/  # the default is a seed too
   extra=()
   [ -d "tests/fuzz/regressions/$name" ] && extra+=("tests/fuzz/regressions/$name")
   dict=()

@@ -6,16 +6,18 @@
 #include <stdexcept>
 #include <string>
 
+#include "obsloc/estimation/range_measurement.hpp"
 #include "obsloc/io/messages.hpp"
 
 namespace obsloc {
 
 EstimatorRunner::EstimatorRunner(const Config& config, double range_stale_s)
     : estimator_(make_estimator(config.estimator, config.ekf)),
+      ekf_(config.ekf),
       max_step_us_(std::max<std::int64_t>(1, std::llround(config.trial.dt * 1e6))),
       stale_us_(std::max<std::int64_t>(0, std::llround(range_stale_s * 1e6))) {}
 
-RangeUpdate EstimatorRunner::advance(std::int64_t utime, const Input& u, double dh,
+MeasurementUpdate EstimatorRunner::advance(std::int64_t utime, const Input& u, double dh,
                                      std::optional<double> range) {
   outage_started_ = outage_ended_ = false;
   if (!started_) {
@@ -48,9 +50,9 @@ RangeUpdate EstimatorRunner::advance(std::int64_t utime, const Input& u, double 
     }
     utime_ = utime;
   }
-  RangeUpdate update;
+  MeasurementUpdate update;
   if (range) {
-    update = estimator_->update_range(*range, dh);
+    update = estimator_->update(range_measurement(*range, dh, ekf_));
     if (update.used) ++stats_.ranges_used;
     if (update.gated) ++stats_.ranges_gated;
     stats_.longest_range_gap_s =

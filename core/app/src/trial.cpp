@@ -73,7 +73,7 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
   double track_sq[2] = {0.0, 0.0};
   int track_n[2] = {0, 0};
 
-  auto record = [&](std::int64_t step, const RangeUpdate& update) {
+  auto record = [&](std::int64_t step, const MeasurementUpdate& update) {
     const std::int64_t utime = step_utime(step, dt);
     sink.emit("GROUND_TRUTH", utime, truth_message(utime, sim));
     sink.emit("RELATIVE_ESTIMATE", utime,
@@ -85,7 +85,7 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
     errors.push_back(e);
     result.min_distance = std::min(result.min_distance, truth.head<2>().norm());
   };
-  record(0, RangeUpdate{});
+  record(0, MeasurementUpdate{});
 
   ControllerStatus status;
   for (std::int64_t k = 0; k < steps; ++k) {

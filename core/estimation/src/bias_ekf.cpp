@@ -2,8 +2,7 @@
 #include "obsloc/estimation/bias_ekf.hpp"
 
 #include "obsloc/model/angles.hpp"
-#include "obsloc/estimation/range_update.hpp"
-#include "obsloc/model/range_model.hpp"
+#include "obsloc/estimation/measurement_update.hpp"
 #include "obsloc/model/relative_model.hpp"
 
 namespace obsloc {
@@ -19,8 +18,7 @@ BiasAugmentedEkf::BiasAugmentedEkf(const EkfParams& params)
     : params_(params),
       Q_(input_noise_covariance(params)),
       Qb_(squared(params.bias_velocity_walk_std, params.bias_yaw_rate_walk_std)),
-      Pb0_(squared(params.bias_velocity_std, params.bias_yaw_rate_std)),
-      R_(params.range_std * params.range_std) {
+      Pb0_(squared(params.bias_velocity_std, params.bias_yaw_rate_std)) {
   reset(params.initial_state, params.P0_diag.asDiagonal());
 }
 
@@ -49,14 +47,14 @@ void BiasAugmentedEkf::predict(const Input& u, double dt) {
   cache_pose_covariance();
 }
 
-RangeUpdate BiasAugmentedEkf::update_range(double range, double dh) {
-  const Eigen::RowVector3d H3 = range_jacobian(x_, dh);
-  if (H3.isZero()) return RangeUpdate{};  // co-located estimate: the range carries no direction
+MeasurementUpdate BiasAugmentedEkf::update(const Measurement& z) {
+  const Eigen::RowVector3d H3 = z.jacobian(x_);
+  if (H3.isZero()) return MeasurementUpdate{};  // e.g. a range at a co-located estimate: no direction
   Eigen::Matrix<double, 1, 6> H = Eigen::Matrix<double, 1, 6>::Zero();
-  H.head<3>() = H3;  // the range does not see b
-  RangeUpdate out = range_innovation<6>(H, P_, range, range_model(x_, dh), R_, params_);
+  H.head<3>() = H3;  // the measurement does not see b
+  MeasurementUpdate out = gated_innovation<6>(z, H, P_, z.predict(x_));
   if (out.gated) return out;
-  const Vector6 K = joseph_update<6>(H, out.innovation_variance, R_, P_);
+  const Vector6 K = joseph_update<6>(H, out.innovation_variance, z.variance(), P_);
   x_ += K.head<3>() * out.innovation;
   x_[2] = wrap_angle(x_[2]);
   b_ += K.tail<3>() * out.innovation;

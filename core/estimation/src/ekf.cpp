@@ -1,9 +1,8 @@
-// EKF prediction (eq. 3) and range update (eq. 4).
+// EKF prediction (eq. 3) and measurement update (eq. 4).
 #include "obsloc/estimation/ekf.hpp"
 
 #include "obsloc/model/angles.hpp"
-#include "obsloc/estimation/range_update.hpp"
-#include "obsloc/model/range_model.hpp"
+#include "obsloc/estimation/measurement_update.hpp"
 #include "obsloc/model/relative_model.hpp"
 
 namespace obsloc {
@@ -15,7 +14,7 @@ Eigen::Matrix<double, 6, 6> input_noise_covariance(const EkfParams& params) {
 }
 
 RelativeEkf::RelativeEkf(const EkfParams& params)
-    : params_(params), Q_(input_noise_covariance(params)), R_(params.range_std * params.range_std) {
+    : params_(params), Q_(input_noise_covariance(params)) {
   reset(params.initial_state, params.P0_diag.asDiagonal());
 }
 
@@ -34,12 +33,12 @@ void RelativeEkf::predict(const Input& u, double dt) {
   P_ = (0.5 * (P_ + P_.transpose())).eval();  // eval: no aliasing
 }
 
-RangeUpdate RelativeEkf::update_range(double range, double dh) {
-  const Eigen::RowVector3d H = range_jacobian(x_, dh);
-  if (H.isZero()) return RangeUpdate{};  // co-located estimate: the range carries no direction
-  RangeUpdate out = range_innovation<3>(H, P_, range, range_model(x_, dh), R_, params_);
+MeasurementUpdate RelativeEkf::update(const Measurement& z) {
+  const Eigen::RowVector3d H = z.jacobian(x_);
+  if (H.isZero()) return MeasurementUpdate{};  // e.g. a range at a co-located estimate: no direction
+  MeasurementUpdate out = gated_innovation<3>(z, H, P_, z.predict(x_));
   if (out.gated) return out;
-  const Eigen::Vector3d K = joseph_update<3>(H, out.innovation_variance, R_, P_);
+  const Eigen::Vector3d K = joseph_update<3>(H, out.innovation_variance, z.variance(), P_);
   x_ += K * out.innovation;
   x_[2] = wrap_angle(x_[2]);
   out.used = true;

@@ -35,7 +35,8 @@ FilterBank<Filter>::FilterBank(const EstimatorParams& params, const EkfParams& e
 }
 
 template <class Filter>
-void FilterBank<Filter>::start(double range, double dh) {
+void FilterBank<Filter>::start(const RangeCircle& circle) {
+  const double range = circle.range, dh = circle.dh;
   const double r = std::sqrt(std::max(0.0, range * range - dh * dh));
   const double bearing_std = kPi / params_.bearings;  // half the spacing
   const double yaw_std = kPi / params_.yaws;
@@ -72,14 +73,19 @@ void FilterBank<Filter>::predict(const Input& u, double dt) {
 }
 
 template <class Filter>
-RangeUpdate FilterBank<Filter>::update_range(double range, double dh) {
-  if (!started_) start(range, dh);
+MeasurementUpdate FilterBank<Filter>::update(const Measurement& z) {
+  if (const std::optional<RangeCircle> circle = z.circle()) {
+    last_circle_ = *circle;
+  } else if (!started_) {
+    return MeasurementUpdate{};  // the bank starts on a range circle
+  }
+  if (!started_) start(last_circle_);
   double max_lw = -1e300;
   updates_.resize(filters_.size());
   for (std::size_t m = 0; m < filters_.size(); ++m) {
-    const RangeUpdate u = filters_[m].update_range(range, dh);
+    const MeasurementUpdate u = filters_[m].update(z);
     updates_[m] = u;
-    // Range likelihood of hypothesis m: N(innovation; 0, S); the NIS is capped so that one
+    // Likelihood of hypothesis m: N(innovation; 0, S); the NIS is capped so that one
     // outlier cannot kill the right hypothesis.
     if (u.used || u.gated) {
       const double nis = std::min(u.nis, params_.nis_cap);
@@ -93,19 +99,19 @@ RangeUpdate FilterBank<Filter>::update_range(double range, double dh) {
   best_ = static_cast<std::size_t>(
       std::max_element(log_weights_.begin(), log_weights_.end()) - log_weights_.begin());
   // The best hypothesis' own update: its innovation, NIS and gate decision.
-  const RangeUpdate reported = updates_[best_];
+  const MeasurementUpdate reported = updates_[best_];
   gated_run_ = reported.gated ? gated_run_ + 1 : 0;
   if (params_.restart_median_nis > 0.0 &&
       ((reported.used && inconsistent(reported.nis)) || gated_run_ >= params_.restart_gated_run)) {
-    // Start again on this range's circle; the hypothesis that was reported stays among the
+    // Start again on the last range's circle; the hypothesis that was reported stays among the
     // new ones, at the same weight, in case the inconsistency passes (an NLOS burst).
     const Filter kept = filters_[best_];
     filters_.clear();
     log_weights_.clear();
-    start(range, dh);
+    start(last_circle_);
     filters_.push_back(kept);
     log_weights_.push_back(0.0);
-    updates_.assign(filters_.size(), RangeUpdate{});
+    updates_.assign(filters_.size(), MeasurementUpdate{});
     best_ = filters_.size() - 1;
     nis_window_.clear();
     nis_next_ = 0;

@@ -1,6 +1,8 @@
 // The delayed fusion horizon: buffer by time stamp, fuse at now - lag, predict to now.
 #include "obsloc/estimation/fusion_horizon.hpp"
 
+#include "obsloc/estimation/range_measurement.hpp"
+
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -17,7 +19,7 @@ FusionHorizon::FusionHorizon(std::unique_ptr<RelativeEstimator> filter, const Ek
   output_.reset(filter_->state(), filter_->covariance());
 }
 
-RangeUpdate FusionHorizon::step(std::int64_t now, const Measurements& arrived,
+MeasurementUpdate FusionHorizon::step(std::int64_t now, const Measurements& arrived,
                                 const Input& commanded) {
   if (now != now_ + 1) {
     throw std::invalid_argument("FusionHorizon: step " + std::to_string(now) + " after step " +
@@ -27,8 +29,9 @@ RangeUpdate FusionHorizon::step(std::int64_t now, const Measurements& arrived,
   if (lag_ == 0) {  // fused on arrival, as current
     filter_->predict(arrived.velocities, dt_);
     horizon_ = now;
-    return arrived.has_range ? filter_->update_range(arrived.range, arrived.height_j - arrived.height_i)
-                             : RangeUpdate{};
+    return arrived.has_range
+               ? filter_->update(range_measurement(arrived.range, arrived.height_j - arrived.height_i, output_.params()))
+               : MeasurementUpdate{};
   }
 
   pending_.emplace_back();
@@ -62,12 +65,12 @@ RangeUpdate FusionHorizon::step(std::int64_t now, const Measurements& arrived,
   }
 
   // Fuse the steps that are now lag_ behind.
-  RangeUpdate update;
+  MeasurementUpdate update;
   while (horizon_ < now_ - lag_) {
     const Pending& p = pending_.front();
     if (!p.has_velocities) ++stats_.steps_on_command;
     filter_->predict(p.has_velocities ? p.velocities : p.commanded, dt_);
-    if (p.has_range) update = filter_->update_range(p.range, p.dh);
+    if (p.has_range) update = filter_->update(range_measurement(p.range, p.dh, output_.params()));
     pending_.pop_front();
     ++horizon_;
   }

@@ -50,12 +50,12 @@ ground_truth_t truth_message(std::int64_t utime, const Pose& pose_i, const Pose&
 }
 
 relative_estimate_t estimate_message(std::int64_t utime, const RelativeEstimator& ekf,
-                                     const RangeUpdate& update) {
+                                     const MeasurementUpdate& update) {
   return estimate_message(utime, ekf.state(), ekf.covariance(), ekf.hypotheses(), update);
 }
 
 relative_estimate_t estimate_message(std::int64_t utime, const State& x, const Covariance& P,
-                                     int hypotheses, const RangeUpdate& update) {
+                                     int hypotheses, const MeasurementUpdate& update) {
   relative_estimate_t m{};
   m.utime = utime;
   m.x = x[0];

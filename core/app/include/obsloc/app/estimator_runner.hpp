@@ -43,14 +43,14 @@ class EstimatorRunner {
   // Moves the estimate to `utime` (> the current one once started; throws
   // std::invalid_argument otherwise). u: both robots' measured inputs over the interval;
   // dh = h_j - h_i for the range model; range: a range at `utime`, if any.
-  RangeUpdate advance(std::int64_t utime, const Input& u, double dh, std::optional<double> range);
+  MeasurementUpdate advance(std::int64_t utime, const Input& u, double dh, std::optional<double> range);
 
   bool started() const { return started_; }
   std::int64_t utime() const { return utime_; }
   const RelativeEstimator& estimator() const { return *estimator_; }
   // The RELATIVE_ESTIMATE message of the current estimate, with the last advance()'s update.
   relative_estimate_t message() const;
-  const RangeUpdate& last_update() const { return last_update_; }
+  const MeasurementUpdate& last_update() const { return last_update_; }
 
   // True while the last range (or the start) is more than range_stale_s in the past.
   bool range_stale() const { return stale_; }
@@ -64,13 +64,14 @@ class EstimatorRunner {
 
  private:
   std::unique_ptr<RelativeEstimator> estimator_;
+  EkfParams ekf_;  // the range noise and gate
   std::int64_t max_step_us_;
   std::int64_t stale_us_;
   bool started_ = false;
   std::int64_t utime_ = 0;
   std::int64_t last_range_utime_ = 0;  // or the start time
   bool stale_ = false, outage_started_ = false, outage_ended_ = false;
-  RangeUpdate last_update_;
+  MeasurementUpdate last_update_;
   EstimatorRunnerStats stats_;
 };
 

@@ -28,8 +28,9 @@ class BiasAugmentedEkf {
   // Eq. 3 on z: x <- x + (f(x, u) + b) dt, b <- b; P <- A P A^T + B Q B^T + Q_b dt.
   void predict(const Input& u_measured, double dt);
 
-  // Eq. 4 with eq. 2's range (H = [dd/dx, 0]); Joseph form.
-  RangeUpdate update_range(double range, double dh);
+  // Eq. 4 for one measurement of the pose part (H = [dh/dx, 0]: no measurement sees b);
+  // Joseph form.
+  MeasurementUpdate update(const Measurement& z);
 
   const State& state() const { return x_; }
   const Covariance& covariance() const { return P_pose_; }
@@ -44,7 +45,6 @@ class BiasAugmentedEkf {
   Eigen::Matrix<double, 6, 6> Q_;  // input noise covariance
   Eigen::Vector3d Qb_;             // bias random-walk intensities (per second)
   Eigen::Vector3d Pb0_;            // bias prior variances
-  double R_;
   State x_;
   Eigen::Vector3d b_;
   Matrix6 P_;

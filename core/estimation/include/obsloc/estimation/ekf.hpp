@@ -1,9 +1,10 @@
 // The relative EKF (paper eq. 3-4): estimates x = [x_ij, y_ij, psi_ij] from both robots'
-// measured velocities and yaw rates (prediction) and one range (update).
+// measured velocities and yaw rates (prediction) and measurements such as the range (update).
 #pragma once
 
 #include <Eigen/Core>
 
+#include "obsloc/estimation/measurement.hpp"
 #include "obsloc/model/types.hpp"
 
 namespace obsloc {
@@ -27,15 +28,6 @@ struct EkfParams {
 // Q: the covariance of the six measured inputs [vix, viy, ri, vjx, vjy, rj] (eq. 3).
 Eigen::Matrix<double, 6, 6> input_noise_covariance(const EkfParams& params);
 
-// Outcome of one range update.
-struct RangeUpdate {
-  bool used = false;        // the update was applied
-  bool gated = false;       // rejected by the Mahalanobis gate
-  double innovation = 0.0;  // d - h(x_prior), m
-  double innovation_variance = 0.0;  // S = H P H^T + R, m^2
-  double nis = 0.0;         // innovation^2 / S
-};
-
 class RelativeEkf {
  public:
   explicit RelativeEkf(const EkfParams& params);
@@ -45,8 +37,9 @@ class RelativeEkf {
   // Eq. 3: x <- x + f(x, u) dt; P <- A P A^T + B Q B^T, with Q on the six inputs.
   void predict(const Input& u_measured, double dt);
 
-  // Eq. 4 with the range model of eq. 2 (dh = h_j - h_i); Joseph-form covariance update.
-  RangeUpdate update_range(double range, double dh);
+  // Eq. 4 for one measurement (the range of eq. 2, range_measurement.hpp, or any other);
+  // Joseph-form covariance update.
+  MeasurementUpdate update(const Measurement& z);
 
   const State& state() const { return x_; }
   const Covariance& covariance() const { return P_; }
@@ -55,7 +48,6 @@ class RelativeEkf {
  private:
   EkfParams params_;
   Eigen::Matrix<double, 6, 6> Q_;  // input noise covariance
-  double R_;                       // range noise variance
   State x_;
   Covariance P_;
 };

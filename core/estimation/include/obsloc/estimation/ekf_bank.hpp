@@ -19,7 +19,8 @@ class FilterBank final : public RelativeEstimator {
   FilterBank(const EstimatorParams& params, const EkfParams& ekf);
 
   void predict(const Input& u_measured, double dt) override;
-  RangeUpdate update_range(double range, double dh) override;
+  // Before the first range the bank cannot start: other measurements are not fused until then.
+  MeasurementUpdate update(const Measurement& z) override;
   const State& state() const override;
   const Covariance& covariance() const override;
   int hypotheses() const override { return started_ ? static_cast<int>(filters_.size()) : 1; }
@@ -29,7 +30,7 @@ class FilterBank final : public RelativeEstimator {
   const std::vector<double>& log_weights() const { return log_weights_; }
 
  private:
-  void start(double range, double dh);
+  void start(const RangeCircle& circle);
   void prune_and_merge();
   // Records the reported hypothesis' NIS; true when the window's median says restart.
   bool inconsistent(double nis);
@@ -38,9 +39,10 @@ class FilterBank final : public RelativeEstimator {
   EkfParams ekf_params_;
   Filter prior_;  // before the first range: the configured initial estimate
   bool started_ = false;
+  RangeCircle last_circle_;  // of the last range: where a (re)start puts the hypotheses
   std::vector<Filter> filters_;
   std::vector<double> log_weights_;
-  std::vector<RangeUpdate> updates_;  // each hypothesis' last range update
+  std::vector<MeasurementUpdate> updates_;  // each hypothesis' last range update
   std::size_t best_ = 0;
   long range_count_ = 0;
   std::vector<double> nis_window_;  // ring of the last restart_window NIS values
@@ -59,7 +61,7 @@ class SingleFilter final : public RelativeEstimator {
  public:
   explicit SingleFilter(const EkfParams& ekf) : ekf_(ekf) {}
   void predict(const Input& u, double dt) override { ekf_.predict(u, dt); }
-  RangeUpdate update_range(double range, double dh) override { return ekf_.update_range(range, dh); }
+  MeasurementUpdate update(const Measurement& z) override { return ekf_.update(z); }
   const State& state() const override { return ekf_.state(); }
   const Covariance& covariance() const override { return ekf_.covariance(); }
   int hypotheses() const override { return 1; }

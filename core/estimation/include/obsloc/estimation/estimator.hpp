@@ -1,5 +1,5 @@
 // What every relative estimator offers the trial runner, the nodes and replay: a
-// prediction from both robots' measured motion and an update from one range.
+// prediction from both robots' measured motion and an update from one measurement.
 #pragma once
 
 #include <cstdint>
@@ -19,7 +19,7 @@ class RelativeEstimator {
  public:
   virtual ~RelativeEstimator() = default;
   virtual void predict(const Input& u_measured, double dt) = 0;
-  virtual RangeUpdate update_range(double range, double dh) = 0;
+  virtual MeasurementUpdate update(const Measurement& z) = 0;  // eq. 4
   virtual const State& state() const = 0;
   virtual const Covariance& covariance() const = 0;
   virtual int hypotheses() const = 0;  // live hypotheses (1 for a single EKF)

@@ -39,7 +39,7 @@ class FusionHorizon {
   // Step `now` (1, 2, ... in order; throws std::invalid_argument otherwise): what arrived over
   // step now - 1 -> now, and the velocities commanded over it. Returns the range update the
   // filter applied at its horizon this step (none if none).
-  RangeUpdate step(std::int64_t now, const Measurements& arrived, const Input& commanded);
+  MeasurementUpdate step(std::int64_t now, const Measurements& arrived, const Input& commanded);
 
   // The estimate of now (the filter's own when the lag is 0).
   const State& state() const;

@@ -49,9 +49,9 @@ std::int64_t step_utime(std::int64_t step, double dt);
 ground_truth_t truth_message(std::int64_t utime, const Simulator& sim);
 ground_truth_t truth_message(std::int64_t utime, const Pose& pose_i, const Pose& pose_j);
 relative_estimate_t estimate_message(std::int64_t utime, const RelativeEstimator& estimator,
-                                     const RangeUpdate& update);
+                                     const MeasurementUpdate& update);
 relative_estimate_t estimate_message(std::int64_t utime, const State& x, const Covariance& P,
-                                     int hypotheses, const RangeUpdate& update);
+                                     int hypotheses, const MeasurementUpdate& update);
 // robot 0 = i, 1 = j: that robot's part of the measured velocities and its height.
 odometry_t odometry_message(std::int64_t utime, int robot, const Measurements& m);
 odometry_t odometry_message(std::int64_t utime, int robot, double vx, double vy, double yaw_rate,
