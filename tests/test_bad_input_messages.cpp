@@ -9,7 +9,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "obsloc/io/config.hpp"
-#include "obsloc/app/estimator_runner.hpp"
+#include "obsloc/estimation/estimator_runner.hpp"
 #include "obsloc/io/flight_log.hpp"
 #include "obsloc/app/live_nodes.hpp"
 #include "obsloc/io/messages.hpp"
@@ -94,7 +94,7 @@ TEST(BadInputMessages, EstimatorNodeDropsAnAbsurdRangeAndSurvivesATimeFarAhead) 
 
 TEST(BadInputMessages, EstimatorRunnerRefusesToPredictThroughHours) {
   const LoadedConfig cfg = load_config(std::nullopt);
-  EstimatorRunner runner(cfg.config);
+  EstimatorRunner runner(cfg.config.estimator, cfg.config.ekf, cfg.config.trial.dt);
   const Input u = Input::Zero();
   runner.advance(0, u, 0.0, 2.0);
   runner.advance(kMaxPredictionIntervalUs, u, 0.0, 2.0);  // one hour: allowed

@@ -12,7 +12,7 @@
 
 #include "obsloc/estimation/range_measurement.hpp"
 #include "obsloc/io/config.hpp"
-#include "obsloc/app/estimator_runner.hpp"
+#include "obsloc/estimation/estimator_runner.hpp"
 #include "obsloc/io/flight_log.hpp"
 #include "obsloc/io/messages.hpp"
 #include "obsloc/app/replay.hpp"
@@ -88,6 +88,25 @@ TEST(Replay, SimLogGivesTheInProcessEstimatesAndMetrics) {
   EXPECT_EQ(again.samples.size(), sim.log.samples.size());
   ASSERT_TRUE(again.meta);
   EXPECT_EQ(again.meta->controller, "random");
+}
+
+// One estimator driver: the fusion lag (and every other estimator option) applies in replay
+// as in the trial, so a replay of a lagged trial's log gives its estimates bit for bit.
+TEST(Replay, SimLogWithAFusionLagGivesTheInProcessEstimates) {
+  const SimRun sim = run_sim("sim_lag.lcm", "random", 6, 6.0, "estimator:\n  fusion_lag: 0.05\n");
+  const LoadedConfig cfg = replay_config(sim.log, std::nullopt);
+  ASSERT_EQ(cfg.config.estimator.fusion_lag_steps, 5);
+  ReplayOptions opt;
+  opt.log_path = temp_path("replay_lag.lcm");
+  const ReplayOutput out = run_replay(sim.log, cfg, opt);
+  expect_same_estimates(out.estimates, sim.log.estimates, 0.0);
+  // and the lag did change the estimates: the same trial without it differs
+  const SimRun plain = run_sim("sim_nolag.lcm", "random", 6, 6.0);
+  ASSERT_EQ(plain.log.estimates.size(), sim.log.estimates.size());
+  double diff = 0.0;
+  for (std::size_t k = 0; k < plain.log.estimates.size(); ++k)
+    diff = std::max(diff, std::abs(plain.log.estimates[k].x - sim.log.estimates[k].x));
+  EXPECT_GT(diff, 1e-6);
 }
 
 TEST(Replay, ExportedCsvGivesTheInProcessEstimates) {
@@ -250,7 +269,7 @@ TEST(Replay, DecodeRejectsWhatTheGeneratedDecoderThrowsOn) {
 
 TEST(EstimatorRunner, SplitsLongIntervalsAndReportsOutages) {
   const LoadedConfig cfg = load_config(std::nullopt);
-  EstimatorRunner runner(cfg.config, 0.5);
+  EstimatorRunner runner(cfg.config.estimator, cfg.config.ekf, cfg.config.trial.dt, 0.5);
   Input u;
   u << 0.3, -0.2, 0.0, -0.4, 0.5, 0.0;
   runner.advance(0, u, 0.0, 3.0);
@@ -259,7 +278,7 @@ TEST(EstimatorRunner, SplitsLongIntervalsAndReportsOutages) {
   runner.advance(35000, u, 0.0, std::nullopt);  // 25 ms: 3 sub-steps of <= 10 ms (8333, 8333, 8334 us)
   EXPECT_EQ(runner.stats().prediction_substeps, 4);
   EXPECT_EQ(runner.stats().split_intervals, 1);
-  EXPECT_FALSE(runner.message().range_used);
+  EXPECT_FALSE(estimate_message(runner).range_used);
   EXPECT_FALSE(runner.range_stale());
   runner.advance(600000, u, 0.0, std::nullopt);
   EXPECT_TRUE(runner.range_stale());
@@ -267,21 +286,33 @@ TEST(EstimatorRunner, SplitsLongIntervalsAndReportsOutages) {
   EXPECT_EQ(runner.stats().range_outages, 1);
   runner.advance(610000, u, 0.0, 3.0);
   EXPECT_TRUE(runner.outage_ended());
-  EXPECT_TRUE(runner.message().range_used);
+  EXPECT_TRUE(estimate_message(runner).range_used);
   EXPECT_NEAR(runner.stats().longest_range_gap_s, 0.6, 1e-12);
   EXPECT_THROW(runner.advance(610000, u, 0.0, std::nullopt), std::invalid_argument);
+
+  // A fusion lag counts steps of trial.dt: an interval off that grid is refused, by name.
+  const LoadedConfig lagged = load_config_text("estimator:\n  fusion_lag: 0.05\n", "test");
+  EstimatorRunner r3(lagged.config.estimator, lagged.config.ekf, lagged.config.trial.dt, 0.5);
+  r3.advance(0, u, 0.0, 3.0);
+  r3.advance(20000, u, 0.0, 3.0);  // two steps: fine
+  try {
+    r3.advance(25000, u, 0.0, std::nullopt);
+    ADD_FAILURE() << "an off-grid interval with a lag was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("fusion_lag"), std::string::npos) << e.what();
+  }
 
   // The split prediction equals predicting the sub-steps by hand.
   auto est = make_estimator(cfg.config.estimator, cfg.config.ekf);
   est->update(range_measurement(3.0, 0.0, cfg.config.ekf));
   est->predict(u, 0.01);
   est->update(range_measurement(3.0, 0.0, cfg.config.ekf));
-  EstimatorRunner r2(cfg.config, 0.5);
+  EstimatorRunner r2(cfg.config.estimator, cfg.config.ekf, cfg.config.trial.dt, 0.5);
   r2.advance(0, u, 0.0, 3.0);
   r2.advance(10000, u, 0.0, 3.0);
   r2.advance(35000, u, 0.0, std::nullopt);
   for (double dt : {8333 / 1e6, 8333 / 1e6, 8334 / 1e6}) est->predict(u, dt);
-  EXPECT_NEAR((est->state() - r2.estimator().state()).norm(), 0.0, 1e-15);
+  EXPECT_NEAR((est->state() - r2.state()).norm(), 0.0, 1e-15);
 }
 
 }  // namespace

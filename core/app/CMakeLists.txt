@@ -5,7 +5,6 @@ configure_file(include/obsloc/app/version.hpp.in
 add_library(obsloc_app STATIC
   src/campaign.cpp
   src/controller_factory.cpp
-  src/estimator_runner.cpp
   src/live_nodes.cpp
   src/replay.cpp
   src/trial.cpp)

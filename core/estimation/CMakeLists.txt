@@ -5,6 +5,7 @@ add_library(obsloc_estimation STATIC
   src/bias_ekf.cpp
   src/ekf.cpp
   src/ekf_bank.cpp
+  src/estimator_runner.cpp
   src/fusion_horizon.cpp
   src/range_measurement.cpp)
 target_include_directories(obsloc_estimation PUBLIC include)

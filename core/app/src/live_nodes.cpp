@@ -263,7 +263,8 @@ EstimatorNode::~EstimatorNode() {
 }
 
 void EstimatorNode::reset() {
-  runner_ = std::make_unique<EstimatorRunner>(config_, options_.range_stale_s);
+  runner_ = std::make_unique<EstimatorRunner>(config_.estimator, config_.ekf, config_.trial.dt,
+                                              options_.range_stale_s);
   for (auto& robot : held_)
     for (double& v : robot) v = 0.0;
   pending_.reset();
@@ -373,7 +374,7 @@ void EstimatorNode::close() {
   pending_.reset();
   pending_range_.reset();
   runner_->advance(t, u, dh, range);
-  const relative_estimate_t est = runner_->message();
+  const relative_estimate_t est = estimate_message(*runner_);
   lcm_.publish(channel::kRelativeEstimate, &est);
   ++counts_.published[channel::kRelativeEstimate];
   ++estimates_;
@@ -414,7 +415,7 @@ nlohmann::ordered_json EstimatorNode::report() const {
   j["held_odometry"] = {{"i", held_odometry_[0]}, {"j", held_odometry_[1]}};
   j["closed_by_wait"] = closed_by_wait_;
   j["clock_resets"] = clock_resets_;
-  j["hypotheses"] = runner_->estimator().hypotheses();
+  j["hypotheses"] = runner_->hypotheses();
   j["counts"] = counts_.to_json();
   return j;
 }

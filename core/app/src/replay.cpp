@@ -8,7 +8,7 @@
 
 #include "obsloc/model/angles.hpp"
 #include "obsloc/app/controller_factory.hpp"
-#include "obsloc/app/estimator_runner.hpp"
+#include "obsloc/estimation/estimator_runner.hpp"
 #include "obsloc/io/message_sink.hpp"
 #include "obsloc/io/messages.hpp"
 #include "obsloc/control/task.hpp"
@@ -161,7 +161,7 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
   const auto wall_start = std::chrono::steady_clock::now();
   const Config& cfg = loaded.config;
   ReplayOutput out;
-  EstimatorRunner runner(cfg, options.range_stale_s);
+  EstimatorRunner runner(cfg.estimator, cfg.ekf, cfg.trial.dt, options.range_stale_s);
   MessageSink sink(options.log_path, "");
   const Task task(cfg.task);
   const std::uint64_t seed =
@@ -235,7 +235,7 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
       gt.psi = s.truth->relative[2];
       sink.emit(channel::kGroundTruth, s.utime, gt);
     }
-    const relative_estimate_t est = runner.message();
+    const relative_estimate_t est = estimate_message(runner);
     sink.emit(channel::kRelativeEstimate, s.utime, est);
     out.estimates.push_back(est);
     flush_recorded(s.utime);
@@ -243,8 +243,8 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
       ControllerInput in;
       in.step = clock.on_grid() ? clock.step(s.utime) : static_cast<std::int64_t>(n);
       in.t = clock.time(s.utime);
-      in.estimate = runner.estimator().state();
-      in.covariance = runner.estimator().covariance();
+      in.estimate = runner.state();
+      in.covariance = runner.covariance();
       in.task = task.active() ? &task : nullptr;
       const Input cmd = whatif->command(in, whatif_status);
       sink.emit(channel::kWhatIfVelocityCommand, s.utime, command_message(s.utime, cmd));
@@ -279,7 +279,7 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
   e["range_outages"] = es.range_outages;
   e["longest_range_gap_s"] = es.longest_range_gap_s;
   e["longest_interval_s"] = es.longest_interval_s;
-  e["final_hypotheses"] = runner.estimator().hypotheses();
+  e["final_hypotheses"] = runner.hypotheses();
   // Recorded messages carry their arrival times: a fusion lag cannot be applied to them.
   if (cfg.estimator.fusion_lag_steps > 0) e["fusion_lag_s_not_applied"] = cfg.estimator.fusion_lag_steps * cfg.trial.dt;
   rep["estimator"] = e;

@@ -9,7 +9,7 @@
 #include "obsloc/model/angles.hpp"
 #include "obsloc/app/controller_factory.hpp"
 #include "obsloc/estimation/estimator.hpp"
-#include "obsloc/estimation/fusion_horizon.hpp"
+#include "obsloc/estimation/estimator_runner.hpp"
 #include "obsloc/io/message_sink.hpp"
 #include "obsloc/io/messages.hpp"
 #include "obsloc/sim/simulator.hpp"
@@ -43,8 +43,8 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
     pj.yaw = *spec.relative_yaw;
     return Simulator(cfg.sim, pi, pj, spec.seed);
   }();
-  FusionHorizon estimator(make_estimator(cfg.estimator, cfg.ekf), cfg.ekf,
-                          cfg.estimator.fusion_lag_steps, dt);
+  EstimatorRunner estimator(cfg.estimator, cfg.ekf, dt);
+  estimator.advance(0, Input::Zero(), 0.0, std::nullopt);  // the clock starts at step 0
   const Task task(cfg.task);
   std::unique_ptr<Controller> controller = make_controller(spec.controller, cfg, spec.seed);
   MessageSink sink(spec.log_path, spec.lcm_url);
@@ -135,7 +135,12 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
       r.range = m.range;
       sink.emit("RANGE", utime_next, r);
     }
-    record(k + 1, estimator.step(k + 1, m, u));
+    MeasurementTimes measured;  // a delay fault holds them back
+    measured.velocities = step_utime(m.velocities_step, dt);
+    measured.range = step_utime(m.range_step, dt);
+    const std::optional<double> range = m.has_range ? std::optional<double>(m.range) : std::nullopt;
+    record(k + 1, estimator.advance(utime_next, m.velocities, m.height_j - m.height_i, range,
+                                    measured, u));
   }
   sink.finish();
 

@@ -81,6 +81,25 @@ MeasurementUpdate FusionHorizon::step(std::int64_t now, const Measurements& arri
   return update;
 }
 
+void FusionHorizon::predict_now(const Input& u_measured, double dt) {
+  if (lag_ != 0) {
+    throw std::invalid_argument(
+        "FusionHorizon: estimator.fusion_lag needs message times on the trial.dt grid (an "
+        "interval of " + std::to_string(dt) + " s is not a whole number of steps)");
+  }
+  filter_->predict(u_measured, dt);
+}
+
+MeasurementUpdate FusionHorizon::update_now(const Measurement& z) {
+  if (horizon_ != now_) {
+    throw std::invalid_argument("FusionHorizon: a measurement fused now, with the horizon " +
+                                std::to_string(now_ - horizon_) + " steps behind");
+  }
+  MeasurementUpdate update = filter_->update(z);
+  if (lag_ != 0) output_.reset(filter_->state(), filter_->covariance());
+  return update;
+}
+
 const State& FusionHorizon::state() const {
   return lag_ == 0 ? filter_->state() : output_.state();
 }

@@ -49,9 +49,9 @@ ground_truth_t truth_message(std::int64_t utime, const Pose& pose_i, const Pose&
   return m;
 }
 
-relative_estimate_t estimate_message(std::int64_t utime, const RelativeEstimator& ekf,
-                                     const MeasurementUpdate& update) {
-  return estimate_message(utime, ekf.state(), ekf.covariance(), ekf.hypotheses(), update);
+relative_estimate_t estimate_message(const EstimatorRunner& runner) {
+  return estimate_message(runner.utime(), runner.state(), runner.covariance(), runner.hypotheses(),
+                          runner.last_update());
 }
 
 relative_estimate_t estimate_message(std::int64_t utime, const State& x, const Covariance& P,

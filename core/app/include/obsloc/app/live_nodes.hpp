@@ -30,7 +30,7 @@
 
 #include "obsloc/io/config.hpp"
 #include "obsloc/control/controller.hpp"
-#include "obsloc/app/estimator_runner.hpp"
+#include "obsloc/estimation/estimator_runner.hpp"
 #include "obsloc/sim/simulator.hpp"
 #include "obsloc/control/task.hpp"
 

@@ -39,9 +39,8 @@ struct EstimatorParams {
   // hypothesis among the new ones. A consistent filter's median NIS is 0.45 (chi-square, 1
   // dof). It also restarts after `restart_gated_run` ranges in a row that the gate rejected
   // (the gate's lock-out: once the estimate is off, every range looks like an outlier);
-  // make that longer than the NLOS bursts the gate is there for. 0: never. On by default:
-  // over 600 campaign trials it fired in 3, rescued the 2 that were lost, and left the other
-  // 597 bit-identical (README "Deviations").
+  // make that longer than the NLOS bursts the gate is there for. 0: never. On by default
+  // (the evidence: docs/results.md, "Deviations from the paper").
   double restart_median_nis = 3.0;
   int restart_window = 200;
   int restart_gated_run = 400;

@@ -41,6 +41,12 @@ class FusionHorizon {
   // filter applied at its horizon this step (none if none).
   MeasurementUpdate step(std::int64_t now, const Measurements& arrived, const Input& commanded);
 
+  // Off the step grid (a recording's own clock), where a lag has no steps to count: a
+  // prediction of the filter by dt seconds, and a measurement fused now. Both need the
+  // horizon at now (lag 0, or nothing stepped yet); std::invalid_argument otherwise.
+  void predict_now(const Input& u_measured, double dt);
+  MeasurementUpdate update_now(const Measurement& z);
+
   // The estimate of now (the filter's own when the lag is 0).
   const State& state() const;
   const Covariance& covariance() const;
@@ -49,6 +55,7 @@ class FusionHorizon {
 
   const RelativeEstimator& filter() const { return *filter_; }  // at the horizon
   std::int64_t horizon() const { return horizon_; }  // the last step the filter fused
+  std::int64_t now() const { return now_; }          // the last step given to step()
   int lag_steps() const { return lag_; }
   const FusionHorizonStats& stats() const { return stats_; }
 

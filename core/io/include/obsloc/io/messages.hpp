@@ -11,6 +11,7 @@
 #include "obsloc/control/controller.hpp"
 #include "obsloc/estimation/ekf.hpp"
 #include "obsloc/estimation/estimator.hpp"
+#include "obsloc/estimation/estimator_runner.hpp"
 #include "obsloc/sim/simulator.hpp"
 #include "obsloc/control/task.hpp"
 #include "obsloc/model/types.hpp"
@@ -48,8 +49,8 @@ std::int64_t step_utime(std::int64_t step, double dt);
 // --- Building ------------------------------------------------------------------------------
 ground_truth_t truth_message(std::int64_t utime, const Simulator& sim);
 ground_truth_t truth_message(std::int64_t utime, const Pose& pose_i, const Pose& pose_j);
-relative_estimate_t estimate_message(std::int64_t utime, const RelativeEstimator& estimator,
-                                     const MeasurementUpdate& update);
+// The runner's current estimate, with its last advance()'s range update.
+relative_estimate_t estimate_message(const EstimatorRunner& runner);
 relative_estimate_t estimate_message(std::int64_t utime, const State& x, const Covariance& P,
                                      int hypotheses, const MeasurementUpdate& update);
 // robot 0 = i, 1 = j: that robot's part of the measured velocities and its height.
