@@ -44,7 +44,7 @@ find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
 # tcmalloc (gperftools) as the programs' allocator: Ceres 2.1 builds its preprocessed
 # problem, evaluator and linear solver anew in every Solve, some 600 allocations per NMPC
-# step; tcmalloc takes 18 % off a step (README "The NMPC on Ceres"). Sanitizer and fuzz
+# step; tcmalloc takes 18 % off a step (docs/benchmarks.md). Sanitizer and fuzz
 # builds keep their own allocator.
 option(OBSLOC_TCMALLOC "Link obsloc's programs against tcmalloc_minimal (gperftools)" ON)
 add_library(obsloc_allocator INTERFACE)

@@ -1,4 +1,4 @@
-# Fuzz targets (docs: README "Robustness tooling").
+# Fuzz targets (docs/bad-input.md, "Robustness tooling").
 #  - obsloc_fuzz_targets: the targets' functions, linked into obsloc_tests, which runs them on
 #    the committed corpus/ and regressions/ inputs (tests/test_fuzz_inputs.cpp): every build.
 #  - fuzz_<name>: libFuzzer executables, only with -DOBSLOC_FUZZ=ON (clang; tools/scripts/fuzz.sh).

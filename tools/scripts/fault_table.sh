@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The fault table of the README: one campaign per fault config, then a Markdown table of
+# The fault table of docs/faults.md: one campaign per fault config, then a Markdown table of
 # each campaign's convergence and post-convergence accuracy for every controller.
 #   tools/scripts/fault_table.sh [--trials N] [--jobs J] [--out DIR] [--table-only] [CONFIG...]
 # Default configs: configs/faults/*.yaml, in the table's order. Campaigns go to
