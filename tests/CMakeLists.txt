@@ -10,7 +10,7 @@ target_link_libraries(obsloc_tests PRIVATE obsloc_app obsloc_fuzz_targets GTest:
 target_compile_definitions(obsloc_tests PRIVATE
   OBSLOC_CLI="$<TARGET_FILE:obsloc>"
   OBSLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-# White-box tests of the NMPC residuals (test_nmpc.cpp) read control's private header.
+# White-box tests of the NMPC residuals (test_nmpc_costs.cpp) read control's private header.
 target_include_directories(obsloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/core/control/src)
 target_link_libraries(obsloc_tests PRIVATE Ceres::ceres)
 add_dependencies(obsloc_tests obsloc)

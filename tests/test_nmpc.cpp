@@ -1,13 +1,12 @@
-// The observability-maximizing NMPC (paper section 3).
+// The observability-maximizing NMPC (paper section 3) as a controller: closed loops, the
+// warm start, the fallback, the reported costs. Its residuals: test_nmpc_costs.cpp.
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <limits>
-
+#include <cmath>
 
 #include "obsloc/io/config.hpp"
 #include "obsloc/control/nmpc.hpp"
-#include "nmpc_costs.hpp"
 #include "obsloc/model/observability.hpp"
 #include "obsloc/control/random_controller.hpp"
 #include "obsloc/sim/simulator.hpp"
@@ -18,125 +17,6 @@ namespace obsloc {
 namespace {
 
 Config default_config() { return load_config(std::nullopt).config; }
-
-// Central differences of the residuals against the analytic Jacobians, block by block.
-void expect_jacobians_match(const ceres::CostFunction& f, std::vector<std::vector<double>> params,
-                            const char* what) {
-  const int m = f.num_residuals();
-  std::vector<double*> ptrs;
-  for (auto& p : params) ptrs.push_back(p.data());
-  std::vector<std::vector<double>> jac;
-  std::vector<double*> jptrs;
-  for (auto& p : params) jac.emplace_back(p.size() * static_cast<std::size_t>(m));
-  for (auto& j : jac) jptrs.push_back(j.data());
-  std::vector<double> r(static_cast<std::size_t>(m)), rp(r), rm(r);
-  ASSERT_TRUE(f.Evaluate(ptrs.data(), r.data(), jptrs.data()));
-  const double h = 1e-7;
-  for (std::size_t b = 0; b < params.size(); ++b) {
-    for (std::size_t c = 0; c < params[b].size(); ++c) {
-      const double keep = params[b][c];
-      params[b][c] = keep + h;
-      f.Evaluate(ptrs.data(), rp.data(), nullptr);
-      params[b][c] = keep - h;
-      f.Evaluate(ptrs.data(), rm.data(), nullptr);
-      params[b][c] = keep;
-      for (int i = 0; i < m; ++i) {
-        const double num = (rp[static_cast<std::size_t>(i)] - rm[static_cast<std::size_t>(i)]) / (2 * h);
-        const double ana = jac[b][static_cast<std::size_t>(i) * params[b].size() + c];
-        EXPECT_NEAR(ana, num, 1e-5 * std::max(1.0, std::abs(num)))
-            << what << ": block " << b << " residual " << i << " column " << c;
-      }
-    }
-  }
-}
-
-TEST(NmpcCosts, AnalyticJacobiansMatchNumericDifferentiation) {
-  Rng rng(3);
-  for (int trial = 0; trial < 20; ++trial) {
-    auto r = [&](double lo, double hi) { return rng.uniform(lo, hi); };
-    // Positions p_k = [x, y]; the horizon's yaw psi is data the residuals read.
-    const Rotation2d psi(r(-3, 3));
-    std::vector<double> x{r(-3, 3), r(-3, 3)}, u{r(-2, 2), r(-2, 2), r(-2, 2), r(-2, 2)};
-    std::vector<double> x1{r(-3, 3), r(-3, 3)}, u1{r(-2, 2), r(-2, 2), r(-2, 2), r(-2, 2)};
-    expect_jacobians_match(DynamicsResidual(0.02, 1e4, &psi), {x, u, x1}, "8b");
-    expect_jacobians_match(ObservabilityResidual(0.021, 0.001, 1.0, &psi), {x, u}, "J_O");
-    expect_jacobians_match(ObservabilityResidual(0.021, 0.001, 1.0, &psi, 2), {x, u}, "J_O / d^2");
-    expect_jacobians_match(ObservabilityResidual(0.021, 0.001, 1.0, &psi, 3), {x, u}, "J_O / d^3");
-    const Eigen::Vector2d ref(1.0, 1.0);
-    const double w = std::sqrt(2.0);
-    expect_jacobians_match(TrackingResidual(&ref, &w), {x}, "J_C");
-    expect_jacobians_match(SmoothingResidual(0.5), {u, u1}, "J_U");
-    expect_jacobians_match(InputBoundResidual(-0.5, 0.5, 1e4), {u}, "8e");
-    std::vector<double> close{0.03, -0.05};
-    expect_jacobians_match(SafeDistanceResidual(0.1, 1e4), {close}, "8d");
-    // The stage block composes them; p_{k+1} placed so that 8d, 8f and J_C are all active.
-    StageCost stage(std::make_unique<DynamicsResidual>(0.02, 1e4, &psi));
-    stage.add(std::make_unique<ObservabilityResidual>(0.021, 0.001, 1.0, &psi), StageCost::On::kStateInput);
-    stage.add(std::make_unique<TrackingResidual>(&ref, &w), StageCost::On::kNextState);
-    stage.add(std::make_unique<SafeDistanceResidual>(0.1, 1e4), StageCost::On::kNextState);
-    const Eigen::Vector2d lo(-0.04, -0.04), hi(0.02, 0.02);
-    stage.add(std::make_unique<PositionBoundResidual>(&lo, &hi, 1e4), StageCost::On::kNextState);
-    EXPECT_EQ(stage.num_residuals(), 2 + 1 + 2 + 1 + 2);
-    expect_jacobians_match(stage, {x, u, close}, "stage");
-  }
-}
-
-// The stage block writes its parts' Jacobians in place: every entry of a requested block is
-// written (Ceres' buffers are not zeroed), and a block held constant (nullptr) changes nothing.
-TEST(NmpcCosts, StageCostWritesEveryJacobianEntry) {
-  const Rotation2d psi(0.7);
-  const Eigen::Vector2d ref(1.0, 1.0), lo(-0.04, -0.04), hi(0.02, 0.02);
-  const double w = std::sqrt(2.0);
-  StageCost stage(std::make_unique<DynamicsResidual>(0.02, 1e4, &psi));
-  stage.add(std::make_unique<ObservabilityResidual>(0.021, 0.001, 1.0, &psi), StageCost::On::kStateInput);
-  stage.add(std::make_unique<TrackingResidual>(&ref, &w), StageCost::On::kNextState);
-  stage.add(std::make_unique<SafeDistanceResidual>(0.1, 1e4), StageCost::On::kNextState);
-  stage.add(std::make_unique<PositionBoundResidual>(&lo, &hi, 1e4), StageCost::On::kNextState);
-  const int m = stage.num_residuals();
-  const double x[2] = {0.4, -0.3}, u[4] = {1.0, 0.2, -0.3, 1.1}, x1[2] = {0.03, -0.05};
-  const double* params[3] = {x, u, x1};
-  const int sizes[3] = {2, 4, 2};
-  auto evaluate = [&](double fill, bool first_constant, std::vector<std::vector<double>>& jac,
-                      std::vector<double>& r) {
-    jac.clear();
-    for (int b = 0; b < 3; ++b) jac.emplace_back(static_cast<std::size_t>(m * sizes[b]), fill);
-    r.assign(static_cast<std::size_t>(m), fill);
-    double* jp[3] = {first_constant ? nullptr : jac[0].data(), jac[1].data(), jac[2].data()};
-    ASSERT_TRUE(stage.Evaluate(params, r.data(), jp));
-  };
-  std::vector<std::vector<double>> ref_jac, jac;
-  std::vector<double> ref_r, r;
-  evaluate(0.0, false, ref_jac, ref_r);
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  for (bool first_constant : {false, true}) {
-    evaluate(nan, first_constant, jac, r);
-    EXPECT_EQ(r, ref_r);
-    for (int b = first_constant ? 1 : 0; b < 3; ++b) EXPECT_EQ(jac[b], ref_jac[b]) << "block " << b;
-    if (first_constant) {
-      EXPECT_TRUE(std::all_of(jac[0].begin(), jac[0].end(), [](double v) { return std::isnan(v); }));
-    }
-  }
-}
-
-TEST(NmpcCosts, ObservabilityResidualUsesTheAbsoluteValue) {
-  const double psi = 0.3;
-  const Rotation2d heading(psi);
-  ObservabilityResidual r(0.021, 0.001, 1.0, &heading);
-  const State x(1.0, 0.5, psi);
-  PlanarInput v(1.0, 0.2, -0.3, 1.1);
-  const double fo = f_O(x, v);
-  ASSERT_GT(std::abs(fo), 0.1);
-  // Swapping the sign of f_O (mirror the relative position) leaves the residual unchanged.
-  const State mirrored(-1.0, -0.5, 0.3);
-  ASSERT_NEAR(f_O(mirrored, v), -fo, 1e-12);
-  double res_a, res_b;
-  const double* pa[2] = {x.data(), v.data()};
-  const double* pb[2] = {mirrored.data(), v.data()};
-  r.Evaluate(pa, &res_a, nullptr);
-  r.Evaluate(pb, &res_b, nullptr);
-  EXPECT_NEAR(res_a, 0.021 / (std::abs(fo) + 0.001), 1e-15);
-  EXPECT_DOUBLE_EQ(res_a, res_b);
-}
 
 // A closed loop where the controller sees the true relative state (no estimator), to test
 // the controller alone.
@@ -500,5 +380,17 @@ TEST(Nmpc, StatusReportsTheObservabilityCostTheSolverMinimizes) {
     EXPECT_NEAR(status.cost_observability, expected, 1e-9 * std::max(1.0, expected)) << "k = " << power;
   }
 }
+// One implementation per constraint: 8e is always Ceres bounds and 8f always the penalty, so
+// the keys that chose another are gone and 8f's weight must be positive.
+TEST(NmpcConfig, TheRemovedAlternativesAreRejected) {
+  for (const char* text : {"nmpc:\n  input_bound_weight: 1.0\n", "nmpc:\n  input_bound_margin: 0.05\n",
+                           "nmpc:\n  position_bound_weight: 0.0\n"}) {
+    EXPECT_THROW(load_config_text(std::string(text), "test"), ConfigError) << text;
+  }
+  EXPECT_EQ(load_config_text(std::string("nmpc:\n  position_bound_weight: 100.0\n"), "test")
+                .config.nmpc.position_bound_weight,
+            100.0);
+}
+
 }  // namespace
 }  // namespace obsloc

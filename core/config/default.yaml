@@ -81,7 +81,7 @@ nmpc:
   observability_distance_power: 2  # J_O on f_O / d^k, k in 0..3. 0: eq. 10 as printed (f_O grows
                                    #   with d, so pairs fly to the box corners); 2: f_O / d^2, the
                                    #   velocities' cross product times the bearing rate (obsloc's
-                                   #   default, README "NMPC"); 3: det O of the range d
+                                   #   default, docs/nmpc.md); 3: det O of the range d
   w_U: 0.0           # eq. 12 input smoothing weight (the paper's runs use none)
   w_C_follows_trace_P: false   # Remark 3: scale w_C down while tr(P) is large
   x_lower: [-4.0, -4.0, -15.0]  # 8c: saturation of the initial state
@@ -95,9 +95,7 @@ nmpc:
   p_max: 4.0
   dynamics_weight: 10000.0   # penalty on the multiple-shooting gaps (8b)
   d_safe_weight: 1000000.0     # penalty on (d_safe - ||p||)+ (8d)
-  input_bound_weight: 0.0    # 8e: 0 = Ceres bounds alone; > 0 = hinge penalty inside wider bounds
-  input_bound_margin: 0.05   # m/s, how much wider the Ceres bounds are then
-  position_bound_weight: 10000.0  # 8f: > 0 = hinge penalty of this weight; 0 = Ceres bounds
+  position_bound_weight: 10000.0  # penalty on p's excursion from the 8f box (> 0)
   max_iterations: 1          # Ceres iterations per control step (1 = real-time iteration)
   max_solve_ms: 0.0          # wall-time cap per control step; 0 = none. A cap makes results
                              # depend on the machine's speed (no bit-for-bit reproducibility)

@@ -1,8 +1,13 @@
 # obsloc_control: the controller interface, the random baseline, the formation/tracking task,
 # the observability NMPC. Ceres is private to it: its headers appear in no public header.
+# The NMPC in parts: nmpc_problem (what is solved, no solver in it), nmpc_warm_start,
+# nmpc_costs (the residuals), nmpc_ceres (the Ceres back end), nmpc (the controller).
 add_library(obsloc_control STATIC
   src/nmpc.cpp
+  src/nmpc_ceres.cpp
   src/nmpc_costs.cpp
+  src/nmpc_problem.cpp
+  src/nmpc_warm_start.cpp
   src/random_controller.cpp
   src/task.cpp)
 target_include_directories(obsloc_control PUBLIC include PRIVATE src)

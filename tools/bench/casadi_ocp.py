@@ -1,6 +1,6 @@
 """The obsloc NMPC's optimal control problem solved with CasADi + IPOPT, for obsloc_bench.
 
-Same problem as core/control/src/nmpc.cpp: multiple shooting over N stages of dt, forward-Euler
+Same problem as core/control/src/nmpc_problem.hpp: multiple shooting over N stages of dt, forward-Euler
 dynamics (8b) as equalities, the initial state fixed (8c), ||p_k|| >= d_safe (8d) as an
 inequality, input bounds (8e) and relative-position bounds (8f) as variable bounds, and
 J_O (eq. 10) with |f_O| smoothed as sqrt(f_O^2 + 1e-12) for IPOPT. Each state of the

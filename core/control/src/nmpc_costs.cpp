@@ -1,8 +1,9 @@
-// Residuals and analytic Jacobians of the NMPC cost (eq. 8b, 8d, 10, 11, 12).
+// Residuals and analytic Jacobians of the NMPC problem (8b, 8d, 8f, J_O eq. 10, J_C eq. 11, J_U eq. 12).
 #include "nmpc_costs.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "obsloc/model/observability.hpp"
 #include "obsloc/model/relative_model.hpp"
@@ -12,16 +13,17 @@ namespace obsloc {
 using RowMajor2x2 = Eigen::Matrix<double, 2, 2, Eigen::RowMajor>;
 using RowMajor2x4 = Eigen::Matrix<double, 2, 4, Eigen::RowMajor>;
 
-DynamicsResidual::DynamicsResidual(double dt, double weight, const Rotation2d* psi)
-    : dt_(dt), sqrt_w_(std::sqrt(weight)), psi_(psi) {}
+DynamicsConstraint::DynamicsConstraint(const NmpcStepData& data, double dt, double weight)
+    : data_(data), dt_(dt), sqrt_w_(std::sqrt(weight)) {}
 
-bool DynamicsResidual::Evaluate(double const* const* p, double* r, double** J) const {
+bool DynamicsConstraint::Evaluate(double const* const* p, double* r, double** J) const {
   const Eigen::Map<const Eigen::Vector2d> pos(p[0]);
   const Eigen::Map<const Eigen::Vector4d> v(p[1]);
   const Eigen::Map<const Eigen::Vector2d> pos_next(p[2]);
-  const double c = psi_->cos(), s = psi_->sin();
+  const Rotation2d& R = data_.R;
+  const double c = R.cos(), s = R.sin();
   // Eq. 1 with zero yaw rates (psi constant).
-  const Eigen::Vector2d f = relative_velocity(*psi_, v[0], v[1], v[2], v[3]);
+  const Eigen::Vector2d f = relative_velocity(R, v[0], v[1], v[2], v[3]);
   Eigen::Map<Eigen::Vector2d>{r} = sqrt_w_ * (pos_next - pos - f * dt_);
   if (J == nullptr) return true;
   if (J[0] != nullptr) Eigen::Map<RowMajor2x2>{J[0]} = -sqrt_w_ * RowMajor2x2::Identity();
@@ -35,15 +37,15 @@ bool DynamicsResidual::Evaluate(double const* const* p, double* r, double** J) c
   return true;
 }
 
-ObservabilityResidual::ObservabilityResidual(double a_O, double eps_O, double w_O,
-                                             const Rotation2d* psi, int distance_power)
-    : a_O_(a_O), eps_O_(eps_O), sqrt_w_(std::sqrt(w_O)), psi_(psi), power_(distance_power) {}
+ObservabilityCost::ObservabilityCost(const NmpcStepData& data, double a_O, double eps_O,
+                                     double w_O, int distance_power)
+    : data_(data), a_O_(a_O), eps_O_(eps_O), sqrt_w_(std::sqrt(w_O)), power_(distance_power) {}
 
-bool ObservabilityResidual::Evaluate(double const* const* p, double* r, double** J) const {
+bool ObservabilityCost::Evaluate(double const* const* p, double* r, double** J) const {
   const Eigen::Map<const Eigen::Vector2d> x(p[0]);
   const PlanarInput v(p[1][0], p[1][1], p[1][2], p[1][3]);
   Eigen::Matrix<double, 1, 7> grad;
-  double f = f_O(x[0], x[1], *psi_, v, J != nullptr ? &grad : nullptr);
+  double f = f_O(x[0], x[1], data_.R, v, J != nullptr ? &grad : nullptr);
   if (power_ > 0) {
     // g = f / d^k, grad g = grad f / d^k - k f / d^(k+2) [x, y, 0, ...].
     const double d2 = std::max(x[0] * x[0] + x[1] * x[1], 1e-12);
@@ -65,23 +67,24 @@ bool ObservabilityResidual::Evaluate(double const* const* p, double* r, double**
   return true;
 }
 
-TrackingResidual::TrackingResidual(const Eigen::Vector2d* reference, const double* sqrt_w_C)
-    : reference_(reference), sqrt_w_(sqrt_w_C) {}
+CoordinationCost::CoordinationCost(const NmpcStepData& data, int k) : data_(data), k_(k) {}
 
-bool TrackingResidual::Evaluate(double const* const* p, double* r, double** J) const {
-  r[0] = *sqrt_w_ * (p[0][0] - (*reference_)[0]);
-  r[1] = *sqrt_w_ * (p[0][1] - (*reference_)[1]);
+bool CoordinationCost::Evaluate(double const* const* p, double* r, double** J) const {
+  const double sqrt_w = data_.sqrt_w_C;
+  const Eigen::Vector2d& reference = data_.reference[static_cast<std::size_t>(k_)];
+  r[0] = sqrt_w * (p[0][0] - reference[0]);
+  r[1] = sqrt_w * (p[0][1] - reference[1]);
   if (J != nullptr && J[0] != nullptr) {
     double* j = J[0];  // 2 x 2, row-major
-    j[0] = *sqrt_w_; j[1] = 0.0;
-    j[2] = 0.0; j[3] = *sqrt_w_;
+    j[0] = sqrt_w; j[1] = 0.0;
+    j[2] = 0.0; j[3] = sqrt_w;
   }
   return true;
 }
 
-SmoothingResidual::SmoothingResidual(double w_U) : sqrt_w_(std::sqrt(w_U)) {}
+SmoothingCost::SmoothingCost(double w_U) : sqrt_w_(std::sqrt(w_U)) {}
 
-bool SmoothingResidual::Evaluate(double const* const* p, double* r, double** J) const {
+bool SmoothingCost::Evaluate(double const* const* p, double* r, double** J) const {
   for (int i = 0; i < 4; ++i) r[i] = sqrt_w_ * (p[1][i] - p[0][i]);
   if (J == nullptr) return true;
   using RowMajor4x4 = Eigen::Matrix<double, 4, 4, Eigen::RowMajor>;
@@ -90,13 +93,14 @@ bool SmoothingResidual::Evaluate(double const* const* p, double* r, double** J) 
   return true;
 }
 
-PositionBoundResidual::PositionBoundResidual(const Eigen::Vector2d* lo, const Eigen::Vector2d* hi,
-                                             double weight)
-    : lo_(lo), hi_(hi), sqrt_w_(std::sqrt(weight)) {}
+PositionBoundConstraint::PositionBoundConstraint(const NmpcStepData& data, int k, double weight)
+    : data_(data), k_(k), sqrt_w_(std::sqrt(weight)) {}
 
-bool PositionBoundResidual::Evaluate(double const* const* p, double* r, double** J) const {
+bool PositionBoundConstraint::Evaluate(double const* const* p, double* r, double** J) const {
+  const Eigen::Vector2d& lower = data_.p_lower[static_cast<std::size_t>(k_)];
+  const Eigen::Vector2d& upper = data_.p_upper[static_cast<std::size_t>(k_)];
   for (int i = 0; i < 2; ++i) {
-    const double v = p[0][i], lo = (*lo_)[i], hi = (*hi_)[i];
+    const double v = p[0][i], lo = lower[i], hi = upper[i];
     const double excess = v > hi ? v - hi : (v < lo ? v - lo : 0.0);
     r[i] = sqrt_w_ * excess;
     if (J != nullptr && J[0] != nullptr) {
@@ -107,10 +111,10 @@ bool PositionBoundResidual::Evaluate(double const* const* p, double* r, double**
   return true;
 }
 
-SafeDistanceResidual::SafeDistanceResidual(double d_safe, double weight)
+SafeDistanceConstraint::SafeDistanceConstraint(double d_safe, double weight)
     : d_safe_(d_safe), sqrt_w_(std::sqrt(weight)) {}
 
-bool SafeDistanceResidual::Evaluate(double const* const* p, double* r, double** J) const {
+bool SafeDistanceConstraint::Evaluate(double const* const* p, double* r, double** J) const {
   // Far outside the circle (nearly always) the penalty is zero without std::hypot: x^2 + y^2
   // is within a few ulps of d^2, far less than the 1e-4 margin, so no point inside is skipped.
   const double d2 = p[0][0] * p[0][0] + p[0][1] * p[0][1];
@@ -130,15 +134,18 @@ bool SafeDistanceResidual::Evaluate(double const* const* p, double* r, double** 
   return true;
 }
 
-StageCost::StageCost(std::unique_ptr<DynamicsResidual> dynamics) : dynamics_(std::move(dynamics)) {
+StageCost::StageCost(std::unique_ptr<DynamicsConstraint> dynamics) : dynamics_(std::move(dynamics)) {
   set_num_residuals(2);
   *mutable_parameter_block_sizes() = {2, 4, 2};
 }
 
-void StageCost::add(std::unique_ptr<ceres::CostFunction> part, On on) {
+void StageCost::add(std::unique_ptr<ceres::CostFunction> part, NmpcReads reads) {
+  if (reads != NmpcReads::kStateInput && reads != NmpcReads::kNextState) {
+    throw std::invalid_argument("StageCost: a part reads p_k and u_k, or p_{k+1}");
+  }
   const int row = num_residuals();
   set_num_residuals(row + part->num_residuals());
-  parts_.push_back(Part{std::move(part), on, row});
+  parts_.push_back(Part{std::move(part), reads == NmpcReads::kNextState, row});
 }
 
 bool StageCost::Evaluate(double const* const* p, double* r, double** J) const {
@@ -147,7 +154,7 @@ bool StageCost::Evaluate(double const* const* p, double* r, double** J) const {
   if (!dynamics_->Evaluate(p, r, J)) return false;
   for (const Part& part : parts_) {
     const int m = part.cost->num_residuals();
-    const bool next = part.on == On::kNextState;
+    const bool next = part.next_state;
     const double* sub_params[2] = {next ? p[2] : p[0], p[1]};
     if (J == nullptr) {
       if (!part.cost->Evaluate(sub_params, r + part.row, nullptr)) return false;

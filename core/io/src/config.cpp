@@ -322,9 +322,7 @@ Config read_config(const Reader& r) {
   if (!(n.p_min < n.p_max)) r.fail("nmpc.p_min", YAML::Node(), "must be below nmpc.p_max");
   n.dynamics_weight = r.positive("nmpc.dynamics_weight", 1e12);
   n.d_safe_weight = r.number("nmpc.d_safe_weight", 0.0, 1e12);
-  n.input_bound_weight = r.number("nmpc.input_bound_weight", 0.0, 1e12);
-  n.input_bound_margin = r.number("nmpc.input_bound_margin", 0.0, 10.0);
-  n.position_bound_weight = r.number("nmpc.position_bound_weight", 0.0, 1e12);
+  n.position_bound_weight = r.positive("nmpc.position_bound_weight", 1e12);
   n.max_iterations = r.integer("nmpc.max_iterations", 1, 10000);
   n.max_solve_ms = r.number("nmpc.max_solve_ms", 0.0, 1e6);
   n.initial_trust_region_radius = r.positive("nmpc.initial_trust_region_radius", 1e16);

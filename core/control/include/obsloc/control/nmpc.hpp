@@ -1,11 +1,13 @@
 // The observability-maximizing NMPC (paper section 3): min J_O + J_C + J_U subject to
 // 8b-8f over N stages, solved as one nonlinear least-squares problem with Ceres.
 //
-// Multiple shooting: every stage has a state block x_k and an input block u_k. The
-// input bounds (8e) and the relative-position bounds (8f) are Ceres parameter bounds;
-// the dynamics (8b) and the safe distance (8d) are weighted penalty residuals; the
-// initial state (8c) is a constant block holding sat(x_hat). The Problem and all its
-// blocks live as long as the controller: a step only rewrites values and solves.
+// Multiple shooting: every stage has a position block p_k and an input block u_k. The
+// initial state (8c) is a constant block holding sat(x_hat); the input bounds (8e) are
+// Ceres parameter bounds; the dynamics (8b), the safe distance (8d) and the position box
+// (8f) are stiff penalty residuals. In parts (core/control/src): the problem description
+// (nmpc_problem), the warm start (nmpc_warm_start), the residuals (nmpc_costs), the Ceres
+// back end (nmpc_ceres); this controller ties them and adds the fallback and diagnostics.
+// The Ceres problem lives as long as its terms do: a step only rewrites values and solves.
 #pragma once
 
 #include <cstdint>
@@ -16,16 +18,14 @@
 #include <Eigen/Core>
 
 #include "obsloc/control/controller.hpp"
-#include "obsloc/model/rotation.hpp"
 #include "obsloc/control/nmpc_params.hpp"
-
-namespace ceres {
-class Problem;
-template <typename T>
-class OrderedGroups;
-}
+#include "obsloc/control/nmpc_solve_report.hpp"
 
 namespace obsloc {
+
+class NmpcProblem;
+class NmpcWarmStart;
+class NmpcCeresSolver;
 
 class NmpcController : public Controller {
  public:
@@ -37,8 +37,8 @@ class NmpcController : public Controller {
   Input command(const ControllerInput& in, ControllerStatus& status) override;
 
   // The current plan (after the last command): states x_0..x_N and inputs u_0..u_{N-1}.
-  const std::vector<Eigen::Vector3d>& planned_states() const { return x_; }
-  const std::vector<Eigen::Vector4d>& planned_inputs() const { return u_; }
+  const std::vector<Eigen::Vector3d>& planned_states() const;
+  const std::vector<Eigen::Vector4d>& planned_inputs() const;
   // J at the current plan for the current problem data (sum of squared residuals).
   double plan_cost() const;
   // J_O alone at the current plan.
@@ -48,16 +48,7 @@ class NmpcController : public Controller {
   // Per-call solver settings (benchmarks compare iteration caps on the same states).
   void set_max_iterations(int n) { params_.max_iterations = n; }
 
-  struct SolveReport {
-    int iterations = 0;        // Ceres iterations (successful and unsuccessful steps)
-    double solve_ms = 0.0;     // wall time of ceres::Solve alone
-    double cost = 0.0;         // J at the returned plan
-    bool ok = false;           // finite plan, no solver failure
-    std::string termination;   // Ceres' termination type, or why it failed
-    // Where Ceres spent the time (ms): preprocessing, residual and Jacobian evaluation,
-    // the linear solver.
-    double preprocessor_ms = 0.0, residual_ms = 0.0, jacobian_ms = 0.0, linear_solver_ms = 0.0;
-  };
+  using SolveReport = NmpcSolveReport;
   const SolveReport& last_report() const { return last_report_; }
   // Replaces the plan (x_0..x_N, u_0..u_{N-1}), made at control step `step`; x_0 is
   // overwritten by the next solve.
@@ -69,32 +60,13 @@ class NmpcController : public Controller {
   SolveReport solve_at(const ControllerInput& in, bool shift);
 
  private:
-  void build_problem(bool with_task);
-  void initial_guess();
-  int stages_elapsed(std::int64_t step) const;
-  // Moves the plan to `step`; true if the states moved too (else they are to be rolled out).
-  bool shift_plan(std::int64_t step, const Eigen::Vector3d& planned_x0);
-  Eigen::Vector3d next_state(const Eigen::Vector3d& x, const Eigen::Vector4d& v) const;
-  void roll_out();
-  void prepare(const ControllerInput& in);
-  SolveReport solve();
-  bool plan_is_finite() const;
+  void fall_back();
   void fill_violations(ControllerStatus& status) const;
 
-  NmpcParams params_;
-  double control_dt_;
-  std::unique_ptr<ceres::Problem> problem_;
-  std::vector<Eigen::Vector3d> x_;       // x_0 .. x_N; [x, y] of each is a parameter block
-  Rotation2d psi_{0.0};                  // R(psi) of the horizon's relative yaw (residual data)
-  std::int64_t last_step_ = -1;          // the step of the current plan
-  std::vector<Eigen::Vector4d> u_;       // u_0 .. u_{N-1} (parameter blocks)
-  std::vector<Eigen::Vector4d> shifted_; // the warm start: the fallback plan
-  std::vector<Eigen::Vector2d> reference_;  // p~_k for J_C, k = 0..N
-  std::vector<Eigen::Vector2d> p_lower_, p_upper_;  // 8f bounds of p_k, k = 0..N (residual data)
-  double sqrt_w_C_ = 0.0;
-  std::shared_ptr<ceres::OrderedGroups<double*>> ordering_;  // Ceres' linear_solver_ordering
-  bool built_ = false;
-  bool task_active_ = false;
+  NmpcParams params_;  // the solver settings are read at every solve
+  std::unique_ptr<NmpcProblem> problem_;        // what is solved, the plan and the step data
+  std::unique_ptr<NmpcWarmStart> warm_start_;   // moves the plan from step to step
+  std::unique_ptr<NmpcCeresSolver> solver_;     // built on the first solve, again when J_C comes or goes
   int failures_ = 0;
   SolveReport last_report_;
 };

@@ -29,15 +29,11 @@ struct NmpcParams {
   double v_max = 2.0;      // m/s
   double p_min = -4.0;     // m
   double p_max = 4.0;      // m
-  // How the constraints without a Ceres counterpart are weighted (penalty residuals).
-  double dynamics_weight = 1e4;     // on x_{k+1} - x_k - f dt (8b)
-  double d_safe_weight = 1e6;       // on (d_safe - ||p_k||)+ (8d)
-  // 8e: 0 = Ceres bounds at [v_min, v_max] alone; > 0 = a hinge penalty of this weight at
-  // [v_min, v_max] inside Ceres bounds widened by input_bound_margin.
-  double input_bound_weight = 0.0;
-  double input_bound_margin = 0.05;  // m/s
-  // 8f: 0 = Ceres bounds on the stage positions; > 0 = a hinge penalty of this weight.
-  double position_bound_weight = 1e4;
+  // 8c is a constant block and 8e Ceres parameter bounds; 8b, 8d and 8f are penalty
+  // residuals of these weights.
+  double dynamics_weight = 1e4;        // on x_{k+1} - x_k - f dt (8b)
+  double d_safe_weight = 1e6;          // on (d_safe - ||p_k||)+ (8d); 0 = no 8d
+  double position_bound_weight = 1e4;  // on p_k's excursion from stage k's box (8f), > 0
   // Solver.
   int max_iterations = 1;       // per control step (1 = real-time iteration)
   double max_solve_ms = 0.0;    // per control step, wall time cap (0: none, deterministic)
@@ -45,15 +41,13 @@ struct NmpcParams {
   // Ceres' projected line search along each trust-region step of this bounded (8e) problem:
   // step sizes tried (0 = none: the projected step is accepted or rejected as it is) and
   // the interpolation between them. Cubic evaluates the gradient, i.e. all Jacobians, at
-  // each trial point; quadratic only costs. Quadratic with 4 trials: the same closed loop as
-  // Ceres' defaults (cubic, 20) over 600 trials, a third less solve time (README "The NMPC
-  // on Ceres").
+  // each trial point; quadratic only costs (measured: docs/nmpc.md "The line search").
   int line_search_iterations = 4;
   bool line_search_quadratic = true;  // false: cubic
   // Warm start of the states: true = the previous plan's states moved with its inputs and
   // translated to start at the new x_0, their dynamics gaps (8b) kept, so that one iteration
   // a step carries on from the last; false = rolled out from x_0 with the moved inputs (gaps
-  // closed, which undoes part of every iteration: README "The NMPC on Ceres").
+  // closed, which undoes part of every iteration: docs/nmpc.md).
   bool warm_start_shift_states = true;
 };
 

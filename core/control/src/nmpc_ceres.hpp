@@ -1,0 +1,46 @@
+// The NMPC's Ceres back end: a ceres::Problem built from the problem description
+// (nmpc_problem.hpp) on its plan and data, the solver options, Solve, and its report.
+//
+// Built once per set of terms: a control step rewrites the plan's values and the step data
+// in place and solves again. Parameter blocks: p_0..p_N (the first two entries of each x_k;
+// p_0 held constant: 8c), then u_0..u_{N-1} (bounded: 8e). Residual blocks, per stage k: one
+// StageCost (8b, J_O, J_C, 8d, 8f), then J_U (k >= 1).
+#pragma once
+
+#include <memory>
+
+#include "nmpc_problem.hpp"
+#include "obsloc/control/nmpc_params.hpp"
+#include "obsloc/control/nmpc_solve_report.hpp"
+
+namespace ceres {
+class Problem;
+template <typename T>
+class OrderedGroups;
+}  // namespace ceres
+
+namespace obsloc {
+
+class NmpcCeresSolver {
+ public:
+  // `problem` outlives the solver; its terms are those at construction.
+  explicit NmpcCeresSolver(NmpcProblem& problem);
+  ~NmpcCeresSolver();
+  NmpcCeresSolver(const NmpcCeresSolver&) = delete;
+  NmpcCeresSolver& operator=(const NmpcCeresSolver&) = delete;
+
+  // Solves from the plan as it stands, with the solver settings of `settings` (iterations,
+  // time cap, trust region, line search); the plan is left at Ceres' result. ok: Ceres'
+  // Summary::IsSolutionUsable(), a finite cost and a finite plan.
+  NmpcSolveReport solve(const NmpcParams& settings);
+
+  // J at the plan for the current step data: the sum of the squared residuals.
+  double cost() const;
+
+ private:
+  NmpcProblem& problem_;
+  std::unique_ptr<ceres::Problem> ceres_;
+  std::shared_ptr<ceres::OrderedGroups<double*>> ordering_;  // Ceres' linear_solver_ordering
+};
+
+}  // namespace obsloc
