@@ -542,7 +542,11 @@ def test_campaign_with_a_damaged_log(data, tmp_path, capsys):
     (d / "logs" / "random" / "trial-001.lcmlog").write_bytes(b"garbage")
     log = d / "logs" / "nmpc" / "trial-001.lcmlog"
     raw = log.read_bytes()
-    log.write_bytes(raw[: len(raw) * 3 // 4])
+    # Cut inside the first event header after 3/4 of the file (a cut at a fixed byte count
+    # can land on an event boundary, and then the log is whole, only shorter).
+    cut = raw.find(b"\xed\xa1\xda\x01", len(raw) * 3 // 4) + 10
+    assert cut > 10
+    log.write_bytes(raw[:cut])
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         ds = logs.load(d, jobs=1)
