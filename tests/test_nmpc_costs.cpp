@@ -32,10 +32,14 @@ void expect_jacobians_match(const ceres::CostFunction& f, std::vector<std::vecto
   const ceres::GradientChecker checker(&f, &euclidean, options);
   std::vector<const double*> blocks;
   for (const auto& p : params) blocks.push_back(p.data());
-  ceres::GradientChecker::ProbeResults results;
-  EXPECT_TRUE(checker.Probe(blocks.data(), 1e-5, &results))
-      << what << ": largest relative error " << results.maximum_relative_error << "\n"
-      << results.error_log;
+  if (checker.Probe(blocks.data(), 1e-5, nullptr)) return;
+  // The details only on failure: ProbeResults' matrices are allocated inside libceres, and
+  // under ASan Eigen in this file frees with its own aligned allocator (it trusts glibc's
+  // malloc alignment only without ASan), so they are left unfreed rather than freed wrongly.
+  auto* results = new ceres::GradientChecker::ProbeResults;
+  checker.Probe(blocks.data(), 1e-5, results);
+  ADD_FAILURE() << what << ": largest relative error " << results->maximum_relative_error
+                << "\n" << results->error_log;
 }
 
 // The step data of a horizon of n stages with every stage's box [lo, hi]^2.

@@ -36,14 +36,19 @@ std::unique_ptr<ceres::CostFunction> make_residual(const NmpcTerm& term, const N
   }
 }
 
-}  // namespace
-
-NmpcCeresSolver::NmpcCeresSolver(NmpcProblem& problem) : problem_(problem) {
+// The problem owns its cost functions; blocks are never removed.
+ceres::Problem::Options problem_options() {
   ceres::Problem::Options options;
   options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
   options.enable_fast_removal = false;
-  ceres_ = std::make_unique<ceres::Problem>(options);
+  return options;
+}
+
+}  // namespace
+
+NmpcCeresSolver::NmpcCeresSolver(NmpcProblem& problem)
+    : problem_(problem), ceres_(std::make_unique<ceres::Problem>(problem_options())) {
   const int n = problem.horizon();
   const NmpcParams& p = problem.params();
   NmpcPlan& plan = problem.plan();
@@ -112,7 +117,7 @@ NmpcSolveReport NmpcCeresSolver::solve(const NmpcParams& settings) {
   // this is 0); with cubic interpolation it evaluates all Jacobians at every trial point.
   options.max_num_line_search_step_size_iterations = settings.line_search_iterations;
   options.line_search_interpolation_type =
-      settings.line_search_quadratic ? ceres::QUADRATIC : ceres::CUBIC;
+      settings.line_search_interpolation == "quadratic" ? ceres::QUADRATIC : ceres::CUBIC;
   options.num_threads = 1;
   options.linear_solver_ordering = ordering_;
   const bool progress = std::getenv("OBSLOC_CERES_PROGRESS") != nullptr;

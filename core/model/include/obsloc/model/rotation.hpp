@@ -14,12 +14,7 @@ class Rotation2 {
  public:
   using Vector2 = Eigen::Matrix<T, 2, 1>;
 
-  explicit Rotation2(const T& angle) {
-    using std::cos;
-    using std::sin;
-    cos_ = cos(angle);
-    sin_ = sin(angle);
-  }
+  explicit Rotation2(const T& angle) : cos_(cos_of(angle)), sin_(sin_of(angle)) {}
 
   const T& cos() const { return cos_; }
   const T& sin() const { return sin_; }
@@ -43,6 +38,15 @@ class Rotation2 {
   }
 
  private:
+  static T cos_of(const T& a) {
+    using std::cos;  // and ceres::cos for jets, by argument-dependent lookup
+    return cos(a);
+  }
+  static T sin_of(const T& a) {
+    using std::sin;
+    return sin(a);
+  }
+
   T cos_, sin_;
 };
 
