@@ -1,6 +1,8 @@
 # The C++ core in layers, each a folder and a static library; a layer links only the layers
 # below it, so an include of a higher layer's header does not compile (docs/ARCHITECTURE.md):
-#   model < estimation, control, sim < io < app
+#   model < estimation, control, sim < io < app; config (default.yaml as the structs'
+#   initialisers, generated) below estimation, control and sim
+add_subdirectory(config)
 add_subdirectory(model)
 add_subdirectory(estimation)
 add_subdirectory(control)

@@ -6,7 +6,7 @@ add_subdirectory(layers)
 file(GLOB OBSLOC_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(obsloc_tests ${OBSLOC_TEST_SOURCES})
 target_link_libraries(obsloc_tests PRIVATE obsloc_app obsloc_fuzz_targets GTest::gtest_main
-  GTest::gmock fmt::fmt obsloc_allocator obsloc_warnings)
+  GTest::gmock fmt::fmt yaml-cpp obsloc_allocator obsloc_warnings)
 target_compile_definitions(obsloc_tests PRIVATE
   OBSLOC_CLI="$<TARGET_FILE:obsloc>"
   OBSLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

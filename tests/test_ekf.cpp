@@ -300,8 +300,8 @@ TEST(EkfBank, DefaultRestartRescuesACampaignTrialLostWithoutIt) {
   on.config.trial.duration = 20.0;  // converged by 8 s with the restart; tens of metres off by 20 s without
   // The trial was lost under the NMPC of the time: states rolled out every step, Ceres'
   // default line search (cubic, 20 step sizes).
-  on.config.nmpc.warm_start_shift_states = false;
-  on.config.nmpc.line_search_quadratic = false;
+  on.config.nmpc.warm_start_states = "roll_out";
+  on.config.nmpc.line_search_interpolation = "cubic";
   on.config.nmpc.line_search_iterations = 20;
   LoadedConfig off = on;
   off.config.estimator.restart_median_nis = 0.0;

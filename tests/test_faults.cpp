@@ -11,6 +11,7 @@
 
 #include "fixed_seed_trials.hpp"
 #include "config_error.hpp"
+#include "obsloc/model/steps.hpp"
 #include "obsloc/io/config.hpp"
 #include "obsloc/sim/simulator.hpp"
 #include "obsloc/app/trial.hpp"
@@ -108,8 +109,8 @@ TEST(Faults, IndependentDropoutsLoseTheConfiguredFraction) {
 TEST(Faults, DropoutBurstsLastTheirDurationAndCoverTheExpectedFraction) {
   const SimParams sim =
       config_of("faults:\n  dropout_burst_rate: 0.5\n  dropout_burst_duration: 0.4\n").sim;
-  ASSERT_EQ(sim.faults.dropout_burst_steps, 40);
-  ASSERT_DOUBLE_EQ(sim.faults.dropout_burst_start_probability, 0.005);
+  ASSERT_EQ(whole_steps(sim.faults.dropout_burst_duration, sim.dt), 40);
+  ASSERT_DOUBLE_EQ(sim.faults.dropout_burst_rate * sim.dt, 0.005);
   const int n = 400000;
   const auto m = fly(sim, 6, n);
   int lost = 0, run = 0, runs = 0;
@@ -227,7 +228,7 @@ TEST(Faults, FaultSequenceDependsOnTheSeedAloneAndEachFaultHasItsOwnStream) {
 TEST(Faults, RangeDelayShiftsTheRangesByExactlyDSteps) {
   const SimParams clean = config_of("sim:\n  range_period_steps: 3\n").sim;
   const SimParams delayed = config_of("sim:\n  range_period_steps: 3\nfaults:\n  range_delay: 0.07\n").sim;
-  ASSERT_EQ(delayed.faults.range_delay_steps, 7);
+  ASSERT_EQ(whole_steps(delayed.faults.range_delay, delayed.dt), 7);
   const int n = 3000, d = 7;
   const auto a = fly(clean, 3, n), b = fly(delayed, 3, n);
   for (int k = 0; k < n; ++k) {
@@ -244,7 +245,7 @@ TEST(Faults, RangeDelayShiftsTheRangesByExactlyDSteps) {
 TEST(Faults, OdometryDelayShiftsTheVelocitiesByExactlyDSteps) {
   const SimParams clean = config_of("trial:\n  dt: 0.01\n").sim;
   const SimParams delayed = config_of("faults:\n  odometry_delay: 0.2\n").sim;
-  ASSERT_EQ(delayed.faults.odometry_delay_steps, 20);
+  ASSERT_EQ(whole_steps(delayed.faults.odometry_delay, delayed.dt), 20);
   const int n = 3000, d = 20;
   const auto a = fly(clean, 3, n), b = fly(delayed, 3, n);
   for (int k = 0; k < n; ++k) {
@@ -289,8 +290,8 @@ TEST(Faults, DefaultIsOff) {
   const Config c = load_config(std::nullopt).config;
   EXPECT_FALSE(c.sim.faults.any());
   EXPECT_EQ(c.sim.faults.dropout_probability, 0.0);
-  EXPECT_EQ(c.sim.faults.range_delay_steps, 0);
-  EXPECT_EQ(c.sim.faults.odometry_delay_steps, 0);
+  EXPECT_EQ(c.sim.faults.range_delay, 0.0);
+  EXPECT_EQ(c.sim.faults.odometry_delay, 0.0);
 }
 
 TEST(Faults, ConfigRejectsBadValuesNamingFileLineKeyAndValue) {

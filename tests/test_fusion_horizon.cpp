@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "fixed_seed_trials.hpp"
+#include "obsloc/model/steps.hpp"
 #include "obsloc/estimation/range_measurement.hpp"
 #include "obsloc/io/config.hpp"
 #include "obsloc/estimation/fusion_horizon.hpp"
@@ -45,7 +46,7 @@ std::vector<Measurements> run(const Config& c, FusionHorizon& fusion, int steps,
 }
 
 FusionHorizon make(const Config& c) {
-  return FusionHorizon(make_estimator(c.estimator, c.ekf), c.ekf, c.estimator.fusion_lag_steps,
+  return FusionHorizon(make_estimator(c.estimator, c.ekf), c.ekf, whole_steps(c.estimator.fusion_lag, c.trial.dt),
                        c.trial.dt);
 }
 
@@ -72,7 +73,7 @@ TEST(FusionHorizon, FusesLateMeasurementsExactlyAsAnUndelayedFilterLagStepsEarli
       "sim:\n  range_period_steps: 3\nfaults:\n  range_delay: 0.07\n  odometry_delay: 0.04\n"
       "estimator:\n  fusion_lag: 0.07\n");
   const Config clean = config_of("sim:\n  range_period_steps: 3\n");
-  ASSERT_EQ(delayed.estimator.fusion_lag_steps, 7);
+  ASSERT_EQ(whole_steps(delayed.estimator.fusion_lag, delayed.trial.dt), 7);
   FusionHorizon lagged = make(delayed), direct = make(clean);
   Simulator sim_l(delayed.sim, 5), sim_d(clean.sim, 5);
   std::vector<State> direct_states;
@@ -131,7 +132,7 @@ TEST(FusionHorizon, MeasurementsLaterThanTheLagAreCountedNotFused) {
 
 TEST(FusionHorizon, LagZeroIsTheEstimatorFusedOnArrival) {
   const Config c = config_of("faults:\n  range_delay: 0.05\n  odometry_delay: 0.02\n");
-  ASSERT_EQ(c.estimator.fusion_lag_steps, 0);
+  ASSERT_EQ(c.estimator.fusion_lag, 0.0);
   FusionHorizon fusion = make(c);
   const auto plain = make_estimator(c.estimator, c.ekf);
   Simulator sim(c.sim, 5);

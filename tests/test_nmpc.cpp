@@ -161,10 +161,10 @@ TEST(Nmpc, LineSearchSettingsChangeTheSteps) {
   const Simulator start(c.sim, 2);
   TruthLoop loop(c, start.pose_i(), start.pose_j());
   NmpcController drive(c.nmpc, c.trial.dt);
-  ASSERT_TRUE(c.nmpc.line_search_quadratic);
+  ASSERT_EQ(c.nmpc.line_search_interpolation, "quadratic");
   ASSERT_EQ(c.nmpc.line_search_iterations, 4);
   NmpcParams cubic = c.nmpc, one = c.nmpc, none = c.nmpc;
-  cubic.line_search_quadratic = false;
+  cubic.line_search_interpolation = "cubic";
   one.line_search_iterations = 1;
   none.line_search_iterations = 0;
   const NmpcParams* settings[4] = {&c.nmpc, &cubic, &one, &none};
@@ -272,7 +272,7 @@ TEST(Nmpc, WarmStartMovesThePlanByTheElapsedStages) {
 // `roll_out` the states integrated from x_0.
 TEST(Nmpc, WarmStartStatesAreThePreviousPlanMovedOrRolledOut) {
   const Config c = default_config();
-  ASSERT_TRUE(c.nmpc.warm_start_shift_states);
+  ASSERT_EQ(c.nmpc.warm_start_states, "shift");
   const int n = c.nmpc.horizon;
   std::vector<Eigen::Vector3d> x(n + 1);
   std::vector<Eigen::Vector4d> u(n, Eigen::Vector4d(0.5, -0.5, 1.0, 0.25));
@@ -283,7 +283,7 @@ TEST(Nmpc, WarmStartStatesAreThePreviousPlanMovedOrRolledOut) {
   in.covariance = Covariance::Identity() * 0.01;
   for (bool shift : {true, false}) {
     NmpcParams p = c.nmpc;
-    p.warm_start_shift_states = shift;
+    p.warm_start_states = shift ? "shift" : "roll_out";
     NmpcController ctrl(p, c.trial.dt);
     ctrl.set_max_iterations(0);
     ctrl.set_plan(x, u, /*step=*/9);
@@ -341,11 +341,11 @@ TEST(Nmpc, CommandsDoNotAlternateBetweenControlSteps) {
 // default line search the rolled-out trial happens not to reach the corner).
 TEST(Nmpc, ShiftedStatesKeepTheSingleIterationFromParkingInACorner) {
   LoadedConfig shift = load_config(std::nullopt);
-  ASSERT_TRUE(shift.config.nmpc.warm_start_shift_states);
-  shift.config.nmpc.line_search_quadratic = false;
+  ASSERT_EQ(shift.config.nmpc.warm_start_states, "shift");
+  shift.config.nmpc.line_search_interpolation = "cubic";
   shift.config.nmpc.line_search_iterations = 20;
   LoadedConfig roll = shift;
-  roll.config.nmpc.warm_start_shift_states = false;
+  roll.config.nmpc.warm_start_states = "roll_out";
   TrialSpec spec;
   spec.controller = "nmpc";
   spec.seed = 16757054370369989266ULL;

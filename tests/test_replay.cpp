@@ -10,6 +10,7 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "obsloc/model/steps.hpp"
 #include "obsloc/estimation/range_measurement.hpp"
 #include "obsloc/io/config.hpp"
 #include "obsloc/estimation/estimator_runner.hpp"
@@ -95,7 +96,7 @@ TEST(Replay, SimLogGivesTheInProcessEstimatesAndMetrics) {
 TEST(Replay, SimLogWithAFusionLagGivesTheInProcessEstimates) {
   const SimRun sim = run_sim("sim_lag.lcm", "random", 6, 6.0, "estimator:\n  fusion_lag: 0.05\n");
   const LoadedConfig cfg = replay_config(sim.log, std::nullopt);
-  ASSERT_EQ(cfg.config.estimator.fusion_lag_steps, 5);
+  ASSERT_EQ(whole_steps(cfg.config.estimator.fusion_lag, cfg.config.trial.dt), 5);
   ReplayOptions opt;
   opt.log_path = temp_path("replay_lag.lcm");
   const ReplayOutput out = run_replay(sim.log, cfg, opt);

@@ -11,4 +11,4 @@ add_library(obsloc_control STATIC
   src/random_controller.cpp
   src/task.cpp)
 target_include_directories(obsloc_control PUBLIC include PRIVATE src)
-target_link_libraries(obsloc_control PUBLIC obsloc_model PRIVATE Ceres::ceres obsloc_warnings)
+target_link_libraries(obsloc_control PUBLIC obsloc_model obsloc_defaults PRIVATE Ceres::ceres obsloc_warnings)

@@ -9,4 +9,4 @@ add_library(obsloc_estimation STATIC
   src/fusion_horizon.cpp
   src/range_measurement.cpp)
 target_include_directories(obsloc_estimation PUBLIC include)
-target_link_libraries(obsloc_estimation PUBLIC obsloc_model PRIVATE obsloc_warnings)
+target_link_libraries(obsloc_estimation PUBLIC obsloc_model obsloc_defaults PRIVATE obsloc_warnings)

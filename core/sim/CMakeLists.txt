@@ -4,4 +4,4 @@ add_library(obsloc_sim STATIC
   src/metrics.cpp
   src/simulator.cpp)
 target_include_directories(obsloc_sim PUBLIC include)
-target_link_libraries(obsloc_sim PUBLIC obsloc_model PRIVATE obsloc_warnings)
+target_link_libraries(obsloc_sim PUBLIC obsloc_model obsloc_defaults PRIVATE obsloc_warnings)

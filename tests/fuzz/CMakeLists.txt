@@ -26,10 +26,12 @@ target_link_libraries(obsloc_fuzz_targets PUBLIC obsloc_io PRIVATE obsloc_warnin
 
 if(OBSLOC_FUZZ)
   # Only the core sources the targets reach (config, flight log, messages and what they call;
-  # a missing one is a link error of the fuzz build): the NMPC, EKF and observability sources
-  # are Ceres-heavy and would take most of the fuzz build's time.
+  # a missing one is a link error of the fuzz build): the NMPC and observability sources are
+  # Ceres-heavy and would take most of the fuzz build's time.
   set(OBSLOC_FUZZ_CORE_SOURCES io/src/config io/src/event_log io/src/flight_log io/src/messages
-      sim/src/faults sim/src/simulator model/src/rng control/src/task)
+      sim/src/faults sim/src/simulator model/src/rng control/src/task
+      estimation/src/fusion_horizon estimation/src/ekf estimation/src/range_measurement
+      model/src/relative_model model/src/range_model)
   list(TRANSFORM OBSLOC_FUZZ_CORE_SOURCES PREPEND ${CMAKE_SOURCE_DIR}/core/)
   list(TRANSFORM OBSLOC_FUZZ_CORE_SOURCES APPEND .cpp)
   add_library(obsloc_fuzz_core STATIC ${OBSLOC_FUZZ_CORE_SOURCES}
@@ -40,7 +42,7 @@ if(OBSLOC_FUZZ)
   target_include_directories(obsloc_fuzz_core SYSTEM PUBLIC
     $<TARGET_PROPERTY:Ceres::ceres,INTERFACE_INCLUDE_DIRECTORIES>)
   target_link_libraries(obsloc_fuzz_core
-    PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json obsloc_lcmtypes
+    PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json obsloc_lcmtypes obsloc_defaults
     PRIVATE yaml-cpp fmt::fmt obsloc_warnings)
   foreach(name ${OBSLOC_FUZZ_NAMES})
     add_executable(fuzz_${name} fuzz_${name}.cpp)

@@ -27,7 +27,7 @@ void add_campaign_options(CLI::App& cmd, CampaignOptions& o) {
       ->check(CLI::Range(1, 1024));
   cmd.add_option("--shard", o.shard, "K/N: run the K-th of N deterministic subsets (K in 1..N)")
       ->capture_default_str();
-  cmd.add_option("--scenario", o.scenario, "localize or formation")
+  cmd.add_option("--scenario", o.scenario, "localize or formation (overrides task.scenario)")
       ->check(CLI::IsMember({"localize", "formation"}));
   cmd.add_option("--config", o.config, "YAML file overriding any subset of the default")
       ->check(CLI::ExistingFile);

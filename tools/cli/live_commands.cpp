@@ -11,7 +11,7 @@ void add_common(CLI::App& cmd, CommonNodeOptions& o, bool with_seed, bool with_s
   cmd.add_option("--config", o.config, "YAML file overriding any subset of the default")
       ->check(CLI::ExistingFile);
   if (with_scenario) {
-    cmd.add_option("--scenario", o.scenario, "localize or formation")
+    cmd.add_option("--scenario", o.scenario, "localize or formation (overrides task.scenario)")
         ->check(CLI::IsMember({"localize", "formation"}));
   }
   if (with_seed) cmd.add_option("--seed", o.seed, "trial seed")->capture_default_str();

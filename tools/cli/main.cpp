@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   sim->add_option("--config", sim_config, "YAML file overriding any subset of the default")
       ->check(CLI::ExistingFile);
-  sim->add_option("--scenario", sim_scenario, "localize or formation")
+  sim->add_option("--scenario", sim_scenario, "localize or formation (overrides task.scenario)")
       ->check(CLI::IsMember({"localize", "formation"}));
   sim->add_option("--log", spec.log_path, "write the LCM event log here");
   sim->add_option("--lcm", spec.lcm_url, "also publish live on this LCM URL (udpm://...?ttl=0)");

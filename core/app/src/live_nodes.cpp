@@ -246,10 +246,10 @@ nlohmann::ordered_json SimNode::report() const {
 EstimatorNode::EstimatorNode(lcm::LCM& lcm, const Config& config,
                              const EstimatorNodeOptions& options)
     : lcm_(lcm), config_(config), options_(options) {
-  if (config.estimator.fusion_lag_steps > 0 && options_.log) {
+  if (config.estimator.fusion_lag > 0.0 && options_.log) {
     options_.log(fmt::format("estimator: estimator.fusion_lag = {} s is not applied live: messages "
                              "carry their arrival times, so they are fused on arrival",
-                             config.estimator.fusion_lag_steps * config.trial.dt));
+                             config.estimator.fusion_lag));
   }
   reset();
   subscriptions_.push_back(subscribe_raw<&EstimatorNode::on_odometry>(lcm_, channel::kOdometryI, this));

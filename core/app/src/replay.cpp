@@ -281,7 +281,7 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
   e["longest_interval_s"] = es.longest_interval_s;
   e["final_hypotheses"] = runner.hypotheses();
   // Recorded messages carry their arrival times: a fusion lag cannot be applied to them.
-  if (cfg.estimator.fusion_lag_steps > 0) e["fusion_lag_s_not_applied"] = cfg.estimator.fusion_lag_steps * cfg.trial.dt;
+  if (cfg.estimator.fusion_lag > 0.0) e["fusion_lag_s_not_applied"] = cfg.estimator.fusion_lag;
   rep["estimator"] = e;
   const char* robot[2] = {"i", "j"};
   const char* field[4] = {"vx", "vy", "yaw_rate", "height"};

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "nmpc_ceres.hpp"
 #include "nmpc_costs.hpp"
@@ -19,6 +20,16 @@ NmpcController::NmpcController(const NmpcParams& params, double control_dt)
     : params_(params),
       problem_(std::make_unique<NmpcProblem>(params)),
       warm_start_(std::make_unique<NmpcWarmStart>(params, control_dt)) {
+  // read_config checks these choices; a hand-made NmpcParams is checked here.
+  if (params_.warm_start_states != "shift" && params_.warm_start_states != "roll_out") {
+    throw std::invalid_argument("NMPC: warm_start_states '" + params_.warm_start_states +
+                                "' is not one of: shift, roll_out");
+  }
+  if (params_.line_search_interpolation != "quadratic" &&
+      params_.line_search_interpolation != "cubic") {
+    throw std::invalid_argument("NMPC: line_search_interpolation '" +
+                                params_.line_search_interpolation + "' is not one of: cubic, quadratic");
+  }
   cold_start(problem_->plan(), params_.v_max);
 }
 

@@ -35,7 +35,7 @@ NmpcWarmStart::NmpcWarmStart(const NmpcParams& params, double control_dt)
       v_max_(params.v_max),
       dt_(params.dt),
       horizon_(params.horizon),
-      shift_states_(params.warm_start_shift_states),
+      shift_states_(params.warm_start_states == "shift"),
       stages_per_step_(control_dt / params.dt),
       moved_(static_cast<std::size_t>(params.horizon), Eigen::Vector4d::Zero()) {}
 

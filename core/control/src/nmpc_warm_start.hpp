@@ -3,7 +3,7 @@
 // The plan moves by the whole stages (delta_t) that elapsed since it was made, its last
 // input held; between two moves (delta_t = 2 control steps: every other step) it is solved
 // again as it stands. Its states move alike and are translated to start at the new x_0,
-// their dynamics gaps (8b) kept; with `warm_start_shift_states` false they are rolled out
+// their dynamics gaps (8b) kept; with `warm_start_states` "roll_out" they are rolled out
 // from x_0 instead. The measurements behind this: docs/nmpc.md.
 #pragma once
 

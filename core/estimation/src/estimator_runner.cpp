@@ -8,13 +8,14 @@
 #include <string>
 
 #include "obsloc/estimation/range_measurement.hpp"
+#include "obsloc/model/steps.hpp"
 
 namespace obsloc {
 
 EstimatorRunner::EstimatorRunner(const EstimatorParams& estimator, const EkfParams& ekf,
                                  double dt, double range_stale_s)
     : ekf_(ekf),
-      fusion_(make_estimator(estimator, ekf), ekf, estimator.fusion_lag_steps, dt),
+      fusion_(make_estimator(estimator, ekf), ekf, whole_steps(estimator.fusion_lag, dt), dt),
       step_us_(std::max<std::int64_t>(1, std::llround(dt * 1e6))),
       stale_us_(std::max<std::int64_t>(0, std::llround(range_stale_s * 1e6))) {}
 

@@ -214,24 +214,25 @@ class Reader {
   const Locations& locations_;
 };
 
-// A duration in seconds that must be a whole number of steps of dt; returns the steps.
-int whole_steps(const Reader& r, const std::string& path, double dt, double max_s) {
+// A duration in seconds that must be a whole number of steps of dt (its users convert it
+// with obsloc::whole_steps); returns the seconds.
+double whole_steps_seconds(const Reader& r, const std::string& path, double dt, double max_s) {
   const double seconds = r.number(path, 0.0, max_s);
   const double steps = seconds / dt;
   const double rounded = std::round(steps);
   if (std::abs(steps - rounded) > 1e-6 * std::max(1.0, rounded)) {
     r.fail(path, YAML::Node(fmt::format("{}", seconds)), fmt::format("is not a whole number of steps of {} s", dt));
   }
-  return static_cast<int>(rounded);
+  return seconds;
 }
 
 void read_faults(const Reader& r, double dt, FaultParams& f) {
   const double max_rate = 1.0 / dt;  // a start probability of at most 1 a step
   f.dropout_probability = r.number("faults.dropout_probability", 0.0, 1.0);
-  f.dropout_burst_start_probability = r.number("faults.dropout_burst_rate", 0.0, max_rate) * dt;
-  f.dropout_burst_steps = whole_steps(r, "faults.dropout_burst_duration", dt, 1e4);
-  f.nlos_burst_start_probability = r.number("faults.nlos_burst_rate", 0.0, max_rate) * dt;
-  f.nlos_burst_steps = whole_steps(r, "faults.nlos_burst_duration", dt, 1e4);
+  f.dropout_burst_rate = r.number("faults.dropout_burst_rate", 0.0, max_rate);
+  f.dropout_burst_duration = whole_steps_seconds(r, "faults.dropout_burst_duration", dt, 1e4);
+  f.nlos_burst_rate = r.number("faults.nlos_burst_rate", 0.0, max_rate);
+  f.nlos_burst_duration = whole_steps_seconds(r, "faults.nlos_burst_duration", dt, 1e4);
   const Eigen::Vector2d bias = r.vec2("faults.nlos_bias", 0.0, 100.0);
   if (!(bias[0] <= bias[1])) {
     YAML::Node shown;
@@ -239,10 +240,9 @@ void read_faults(const Reader& r, double dt, FaultParams& f) {
     shown.push_back(fmt::format("{}", bias[1]));
     r.fail("faults.nlos_bias", shown, "must be ordered [min, max]");
   }
-  f.nlos_bias_min = bias[0];
-  f.nlos_bias_max = bias[1];
-  f.range_delay_steps = whole_steps(r, "faults.range_delay", dt, 100.0);
-  f.odometry_delay_steps = whole_steps(r, "faults.odometry_delay", dt, 100.0);
+  f.nlos_bias = bias;
+  f.range_delay = whole_steps_seconds(r, "faults.range_delay", dt, 100.0);
+  f.odometry_delay = whole_steps_seconds(r, "faults.odometry_delay", dt, 100.0);
   f.velocity_bias_i = r.vec3("faults.velocity_bias_i", -10.0, 10.0);
   f.velocity_bias_j = r.vec3("faults.velocity_bias_j", -10.0, 10.0);
 }
@@ -293,7 +293,7 @@ Config read_config(const Reader& r) {
   c.estimator.restart_median_nis = r.number("estimator.restart_median_nis", 0.0, 1e6);
   c.estimator.restart_window = r.integer("estimator.restart_window", 1, 1000000);
   c.estimator.restart_gated_run = r.integer("estimator.restart_gated_run", 1, 1000000);
-  c.estimator.fusion_lag_steps = whole_steps(r, "estimator.fusion_lag", c.trial.dt, 10.0);
+  c.estimator.fusion_lag = whole_steps_seconds(r, "estimator.fusion_lag", c.trial.dt, 10.0);
 
   c.random.v_max = r.number("random.v_max", 0.0, 100.0);
   c.random.period = r.positive("random.period", 1e6);
@@ -327,10 +327,8 @@ Config read_config(const Reader& r) {
   n.max_solve_ms = r.number("nmpc.max_solve_ms", 0.0, 1e6);
   n.initial_trust_region_radius = r.positive("nmpc.initial_trust_region_radius", 1e16);
   n.line_search_iterations = r.integer("nmpc.line_search_iterations", 0, 1000);
-  n.line_search_quadratic =
-      r.choice("nmpc.line_search_interpolation", {"cubic", "quadratic"}) == "quadratic";
-  n.warm_start_shift_states =
-      r.choice("nmpc.warm_start_states", {"shift", "roll_out"}) == "shift";
+  n.line_search_interpolation = r.choice("nmpc.line_search_interpolation", {"cubic", "quadratic"});
+  n.warm_start_states = r.choice("nmpc.warm_start_states", {"shift", "roll_out"});
 
   c.task.scenario = r.choice("task.scenario", {"localize", "formation"});
   c.task.formation = r.vec2("task.formation", -1e3, 1e3);

@@ -1,6 +1,8 @@
 // Fault injection: burst state machines on the fault stream, then delay queues.
 #include "obsloc/sim/faults.hpp"
 
+#include "obsloc/model/steps.hpp"
+
 namespace obsloc {
 namespace {
 
@@ -26,19 +28,23 @@ bool burst_step(int& left, double start_draw, double start_probability, int step
 }  // namespace
 
 bool FaultParams::any() const {
-  return dropout_probability > 0.0 ||
-         (dropout_burst_start_probability > 0.0 && dropout_burst_steps > 0) ||
-         (nlos_burst_start_probability > 0.0 && nlos_burst_steps > 0) ||
-         range_delay_steps > 0 || odometry_delay_steps > 0 || !velocity_bias_i.isZero(0.0) ||
-         !velocity_bias_j.isZero(0.0);
+  return dropout_probability > 0.0 || (dropout_burst_rate > 0.0 && dropout_burst_duration > 0.0) ||
+         (nlos_burst_rate > 0.0 && nlos_burst_duration > 0.0) || range_delay > 0.0 ||
+         odometry_delay > 0.0 || !velocity_bias_i.isZero(0.0) || !velocity_bias_j.isZero(0.0);
 }
 
-FaultInjector::FaultInjector(const FaultParams& params, std::uint64_t trial_seed)
+FaultInjector::FaultInjector(const FaultParams& params, double dt, std::uint64_t trial_seed)
     : params_(params),
+      dropout_burst_start_probability_(params.dropout_burst_rate * dt),
+      dropout_burst_steps_(whole_steps(params.dropout_burst_duration, dt)),
+      nlos_burst_start_probability_(params.nlos_burst_rate * dt),
+      nlos_burst_steps_(whole_steps(params.nlos_burst_duration, dt)),
+      range_delay_steps_(whole_steps(params.range_delay, dt)),
+      odometry_delay_steps_(whole_steps(params.odometry_delay, dt)),
       dropout_rng_(fault_rng(trial_seed, FaultStream::kDropout)),
       nlos_rng_(fault_rng(trial_seed, FaultStream::kNlos)),
-      range_queue_(static_cast<std::size_t>(params.range_delay_steps)),
-      odometry_queue_(static_cast<std::size_t>(params.odometry_delay_steps)) {}
+      range_queue_(static_cast<std::size_t>(range_delay_steps_)),
+      odometry_queue_(static_cast<std::size_t>(odometry_delay_steps_)) {}
 
 Measurements FaultInjector::apply(const Measurements& measured) {
   const FaultParams& p = params_;
@@ -47,7 +53,7 @@ Measurements FaultInjector::apply(const Measurements& measured) {
   // Odometry: bias, then delay.
   m.velocities.segment<3>(kVix) += p.velocity_bias_i;
   m.velocities.segment<3>(kVjx) += p.velocity_bias_j;
-  if (p.odometry_delay_steps > 0) {
+  if (odometry_delay_steps_ > 0) {
     odometry_queue_.push_back(DelayedVelocities{m.velocities, m.velocities_step});
     m.velocities = odometry_queue_.front().velocities;
     m.velocities_step = odometry_queue_.front().step;
@@ -57,19 +63,19 @@ Measurements FaultInjector::apply(const Measurements& measured) {
   // Range: the draws happen every step, in a fixed order, whether or not a range is taken.
   // Wherever a flag is off its draws are skipped: its own sub-stream serves nothing else.
   bool lost = false;
-  if (p.dropout_probability > 0.0 || p.dropout_burst_start_probability > 0.0) {
+  if (p.dropout_probability > 0.0 || dropout_burst_start_probability_ > 0.0) {
     const double independent = dropout_rng_.uniform(0.0, 1.0);
     const double start = dropout_rng_.uniform(0.0, 1.0);
     const bool in_burst = burst_step(dropout_burst_left_, start,
-                                     p.dropout_burst_start_probability, p.dropout_burst_steps);
+                                     dropout_burst_start_probability_, dropout_burst_steps_);
     lost = in_burst || independent < p.dropout_probability;
   }
   bool nlos = false;
-  if (p.nlos_burst_start_probability > 0.0) {
+  if (nlos_burst_start_probability_ > 0.0) {
     const bool starting = nlos_burst_left_ == 0;
     nlos = burst_step(nlos_burst_left_, nlos_rng_.uniform(0.0, 1.0),
-                      p.nlos_burst_start_probability, p.nlos_burst_steps);
-    if (nlos && starting) nlos_bias_ = nlos_rng_.uniform(p.nlos_bias_min, p.nlos_bias_max);
+                      nlos_burst_start_probability_, nlos_burst_steps_);
+    if (nlos && starting) nlos_bias_ = nlos_rng_.uniform(p.nlos_bias[0], p.nlos_bias[1]);
   }
   if (m.has_range) {
     if (nlos) {
@@ -82,7 +88,7 @@ Measurements FaultInjector::apply(const Measurements& measured) {
       ++dropped_;
     }
   }
-  if (p.range_delay_steps > 0) {
+  if (range_delay_steps_ > 0) {
     range_queue_.push_back(DelayedRange{m.has_range, m.range, m.range_step});
     m.has_range = range_queue_.front().has_range;
     m.range = range_queue_.front().range;

@@ -33,7 +33,7 @@ void fly(Pose& pose, double vx, double vy, double r, double dt) {
 Simulator::Simulator(const SimParams& params, std::uint64_t trial_seed)
     : params_(params),
       noise_(make_rng(trial_seed, RngStream::kSensorNoise)),
-      faults_(params.faults, trial_seed) {
+      faults_(params.faults, params.dt, trial_seed) {
   Rng truth = make_rng(trial_seed, RngStream::kInitialTruth);
   pose_i_ = draw_pose(truth, params, params.height_i);
   pose_j_ = draw_pose(truth, params, params.height_j);
@@ -45,7 +45,7 @@ Simulator::Simulator(const SimParams& params, const Pose& pose_i, const Pose& po
       pose_i_(pose_i),
       pose_j_(pose_j),
       noise_(make_rng(trial_seed, RngStream::kSensorNoise)),
-      faults_(params.faults, trial_seed) {}
+      faults_(params.faults, params.dt, trial_seed) {}
 
 Measurements Simulator::step(const Input& u) {
   fly(pose_i_, u[kVix], u[kViy], u[kRi], params_.dt);

@@ -4,14 +4,16 @@
 
 #include <cstdint>
 
+#include "obsloc/config/defaults.hpp"
 #include "obsloc/control/controller.hpp"
 #include "obsloc/model/rng.hpp"
 
 namespace obsloc {
 
+// The `random:` section of default.yaml.
 struct RandomParams {
-  double v_max = 2.0;   // m/s, each axis uniform in [-v_max, v_max]
-  double period = 1.0;  // s between changes
+  double v_max = defaults::random::v_max;    // m/s, each axis uniform in [-v_max, v_max]
+  double period = defaults::random::period;  // s between changes
 };
 
 class RandomController : public Controller {

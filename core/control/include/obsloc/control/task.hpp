@@ -6,14 +6,19 @@
 
 #include <Eigen/Core>
 
+#include "obsloc/config/defaults.hpp"
+
 namespace obsloc {
 
+// The `task:` section of default.yaml.
 struct TaskParams {
-  std::string scenario = "localize";  // "localize" (J_C = 0) or "formation" (section 4.3)
-  Eigen::Vector2d formation{1.0, 1.0};  // m, constant reference before circle_start
-  double w_C = 2.0;                     // weight of J_C in the formation scenario
-  double circle_start = 15.0;           // s, switch to the circle [r cos t, r sin t]
-  double circle_radius = 2.0;           // m
+  // "localize" (J_C = 0) or "formation" (section 4.3)
+  std::string scenario = defaults::task::scenario;
+  // m, constant reference before circle_start
+  Eigen::Vector2d formation{defaults::task::formation.data()};
+  double w_C = defaults::task::w_C;                    // weight of J_C in the formation scenario
+  double circle_start = defaults::task::circle_start;  // s, switch to the circle [r cos t, r sin t]
+  double circle_radius = defaults::task::circle_radius;  // m
 };
 
 class Task {

@@ -4,25 +4,30 @@
 
 #include <Eigen/Core>
 
+#include "obsloc/config/defaults.hpp"
 #include "obsloc/estimation/measurement.hpp"
 #include "obsloc/model/types.hpp"
 
 namespace obsloc {
 
+// The `ekf:` section of default.yaml.
 struct EkfParams {
-  State initial_state = State::Zero();
-  Eigen::Vector3d P0_diag{10.0, 10.0, 0.1};  // variances
-  double velocity_std = 0.25;                // m/s, each robot's vx, vy (std)
-  double yaw_rate_std = 0.01;                // rad/s (std)
-  double range_std = 0.1;                    // m (std)
-  bool gating = false;                       // Mahalanobis gate on ranges
-  double gate_chi2 = 10.83;                  // NIS threshold (chi-square, 1 dof)
+  State initial_state{defaults::ekf::initial_state.data()};
+  Eigen::Vector3d P0_diag{defaults::ekf::P0_diag.data()};  // variances
+  double velocity_std = defaults::ekf::velocity_std;  // m/s, each robot's vx, vy (std)
+  double yaw_rate_std = defaults::ekf::yaw_rate_std;  // rad/s (std)
+  double range_std = defaults::ekf::range_std;        // m (std)
+  bool gating = defaults::ekf::gating;                // Mahalanobis gate on ranges
+  double gate_chi2 = defaults::ekf::gate_chi2;        // NIS threshold (chi-square, 1 dof)
   // Odometry-bias states (bias_ekf.hpp): off = the paper's three-state filter.
-  bool bias_states = false;
-  double bias_velocity_std = 0.1;        // m/s, prior std of the relative velocity bias
-  double bias_yaw_rate_std = 0.01;       // rad/s, prior std of the relative yaw-rate bias
-  double bias_velocity_walk_std = 0.01;  // m/s per sqrt(s): how fast it may drift
-  double bias_yaw_rate_walk_std = 0.001; // rad/s per sqrt(s)
+  bool bias_states = defaults::ekf::bias_states;
+  // m/s, prior std of the relative velocity bias
+  double bias_velocity_std = defaults::ekf::bias_velocity_std;
+  // rad/s, the relative yaw-rate bias's
+  double bias_yaw_rate_std = defaults::ekf::bias_yaw_rate_std;
+  // m/s per sqrt(s): its drift
+  double bias_velocity_walk_std = defaults::ekf::bias_velocity_walk_std;
+  double bias_yaw_rate_walk_std = defaults::ekf::bias_yaw_rate_walk_std;  // rad/s per sqrt(s)
 };
 
 // Q: the covariance of the six measured inputs [vix, viy, ri, vjx, vjy, rj] (eq. 3).

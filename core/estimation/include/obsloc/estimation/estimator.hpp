@@ -6,6 +6,7 @@
 #include <memory>
 #include <string>
 
+#include "obsloc/config/defaults.hpp"
 #include "obsloc/estimation/ekf.hpp"
 #include "obsloc/model/types.hpp"
 
@@ -26,13 +27,20 @@ class RelativeEstimator {
   virtual long restarts() const { return 0; }  // times the estimator re-initialized itself
 };
 
+// The `estimator:` section of default.yaml.
 struct EstimatorParams {
-  std::string kind = "bank";  // "single": the paper's EKF from ekf.initial_state; "bank"
-  int bearings = 8;           // bank: initial hypotheses around the first range circle
-  int yaws = 8;               // bank: initial relative-yaw hypotheses per bearing
-  double prune_log_ratio = -30.0;  // drop a hypothesis this far below the best (log weight)
-  double nis_cap = 9.0;       // a single range's weight update is capped at this NIS
-  double merge_distance = 0.3;     // m and rad: hypotheses this close are merged
+  // "bank": a Gaussian-sum bank of EKFs (below); "single": the paper's EKF from ekf.initial_state
+  std::string kind = defaults::estimator::kind;
+  // bank: initial hypotheses around the first range circle
+  int bearings = defaults::estimator::bearings;
+  // bank: initial relative-yaw hypotheses per bearing
+  int yaws = defaults::estimator::yaws;
+  // drop a hypothesis this far below the best
+  double prune_log_ratio = defaults::estimator::prune_log_ratio;
+  // a single range's weight update is capped at this NIS
+  double nis_cap = defaults::estimator::nis_cap;
+  // m and rad: hypotheses this close are merged
+  double merge_distance = defaults::estimator::merge_distance;
   // Bank restart on inconsistent innovations: when the median NIS of the reported
   // hypothesis over its last `restart_window` fused ranges (not the gated ones) exceeds
   // `restart_median_nis`, the bank starts again on the current range circle, keeping that
@@ -41,12 +49,12 @@ struct EstimatorParams {
   // (the gate's lock-out: once the estimate is off, every range looks like an outlier);
   // make that longer than the NLOS bursts the gate is there for. 0: never. On by default
   // (the evidence: docs/results.md, "Deviations from the paper").
-  double restart_median_nis = 3.0;
-  int restart_window = 200;
-  int restart_gated_run = 400;
-  // Fuse time-stamped measurements this many steps behind now (fusion_horizon.hpp); 0: on
-  // arrival, as current.
-  int fusion_lag_steps = 0;
+  double restart_median_nis = defaults::estimator::restart_median_nis;
+  int restart_window = defaults::estimator::restart_window;
+  int restart_gated_run = defaults::estimator::restart_gated_run;
+  // s: fuse time-stamped measurements this far behind now, whole_steps(fusion_lag, dt) steps
+  // (fusion_horizon.hpp); 0: on arrival, as current.
+  double fusion_lag = defaults::estimator::fusion_lag;
 };
 
 std::unique_ptr<RelativeEstimator> make_estimator(const EstimatorParams& estimator,

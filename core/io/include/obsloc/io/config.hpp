@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "obsloc/config/defaults.hpp"
 #include "obsloc/estimation/ekf.hpp"
 #include "obsloc/estimation/estimator.hpp"
 #include "obsloc/sim/metrics.hpp"
@@ -18,9 +19,11 @@
 
 namespace obsloc {
 
+// Every struct's initialisers are default.yaml's values (obsloc/config/defaults.hpp, generated
+// from it); read_config fills them from the merged YAML, with each key's bounds.
 struct TrialParams {
-  double dt = 0.01;        // s
-  double duration = 40.0;  // s
+  double dt = defaults::trial::dt;              // s
+  double duration = defaults::trial::duration;  // s
   int steps() const;       // duration / dt, rounded
 };
 

@@ -14,42 +14,45 @@
 
 #include <Eigen/Core>
 
+#include "obsloc/config/defaults.hpp"
 #include "obsloc/model/measurements.hpp"
 #include "obsloc/model/rng.hpp"
 #include "obsloc/model/types.hpp"
 
 namespace obsloc {
 
+// The `faults:` section of default.yaml, in its units (s, 1/s); FaultInjector turns rates into
+// per-step probabilities (rate * dt) and durations into whole steps of dt (whole_steps).
 struct FaultParams {
   // Range dropouts: a range is lost with `dropout_probability`, independently, and every
   // range is lost during a burst. A burst starts at a step outside a burst with probability
-  // `dropout_burst_start_probability` and lasts `dropout_burst_steps` steps.
-  double dropout_probability = 0.0;
-  double dropout_burst_start_probability = 0.0;  // per step
-  int dropout_burst_steps = 0;
+  // `dropout_burst_rate` * dt and lasts `dropout_burst_duration`.
+  double dropout_probability = defaults::faults::dropout_probability;
+  double dropout_burst_rate = defaults::faults::dropout_burst_rate;          // 1/s
+  double dropout_burst_duration = defaults::faults::dropout_burst_duration;  // s
   // NLOS bursts: starting like dropout bursts; during one every range is too long by one bias
-  // drawn uniform in [nlos_bias_min, nlos_bias_max) at its start (one reflected path).
-  double nlos_burst_start_probability = 0.0;  // per step
-  int nlos_burst_steps = 0;
-  double nlos_bias_min = 0.3;  // m
-  double nlos_bias_max = 2.0;  // m
+  // drawn uniform in [nlos_bias[0], nlos_bias[1]) at its start (one reflected path).
+  double nlos_burst_rate = defaults::faults::nlos_burst_rate;          // 1/s
+  double nlos_burst_duration = defaults::faults::nlos_burst_duration;  // s
+  Eigen::Vector2d nlos_bias{defaults::faults::nlos_bias.data()};       // m, [min, max]
   // Delays: the estimator receives at step k what was measured at step k - D, with its time
   // stamp (Measurements::velocities_step, range_step). With estimator.fusion_lag = 0 it fuses
   // them as current; a fusion lag >= D fuses them at their own time (fusion_horizon.hpp).
   // Before the first delayed measurement arrives there is no range and the velocities are
   // zeros stamped 0 (none yet).
-  int range_delay_steps = 0;
-  int odometry_delay_steps = 0;
+  double range_delay = defaults::faults::range_delay;        // s
+  double odometry_delay = defaults::faults::odometry_delay;  // s
   // Constant biases added to the measured [vx, vy, r] of robot i and robot j.
-  Eigen::Vector3d velocity_bias_i = Eigen::Vector3d::Zero();  // m/s, m/s, rad/s
-  Eigen::Vector3d velocity_bias_j = Eigen::Vector3d::Zero();
+  Eigen::Vector3d velocity_bias_i{defaults::faults::velocity_bias_i.data()};  // m/s, m/s, rad/s
+  Eigen::Vector3d velocity_bias_j{defaults::faults::velocity_bias_j.data()};
 
   bool any() const;  // some fault is on
 };
 
 class FaultInjector {
  public:
-  FaultInjector(const FaultParams& params, std::uint64_t trial_seed);
+  // dt: the simulation step (s) the rates and durations are converted to.
+  FaultInjector(const FaultParams& params, double dt, std::uint64_t trial_seed);
 
   // Turns the measurement taken at this step into the one delivered at this step. Call once
   // per step, in order.
@@ -71,6 +74,13 @@ class FaultInjector {
   };
 
   FaultParams params_;
+  // params_ at steps of dt.
+  double dropout_burst_start_probability_;
+  int dropout_burst_steps_;
+  double nlos_burst_start_probability_;
+  int nlos_burst_steps_;
+  int range_delay_steps_;
+  int odometry_delay_steps_;
   Rng dropout_rng_;
   Rng nlos_rng_;
   int dropout_burst_left_ = 0;  // steps of the current dropout burst still to come

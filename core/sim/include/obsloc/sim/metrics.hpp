@@ -8,12 +8,16 @@
 
 #include <Eigen/Core>
 
+#include "obsloc/config/defaults.hpp"
+
 namespace obsloc {
 
+// The `metrics:` section of default.yaml.
 struct MetricsParams {
-  double position_threshold = 0.5;  // m, |error| on x and on y
-  double yaw_threshold = 0.25;      // rad, |wrapped error| on psi
-  double last_window = 5.0;         // s, post-convergence window at the end of the trial
+  double position_threshold = defaults::metrics::position_threshold;  // m, |error| on x and on y
+  double yaw_threshold = defaults::metrics::yaw_threshold;  // rad, |wrapped error| on psi
+  // s, post-convergence window at the trial's end
+  double last_window = defaults::metrics::last_window;
 };
 
 struct AxisMetrics {

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 
+#include "obsloc/config/defaults.hpp"
 #include "obsloc/sim/faults.hpp"
 #include "obsloc/model/measurements.hpp"
 #include "obsloc/model/rng.hpp"
@@ -19,17 +20,21 @@ struct Pose {
   double height = 0.0;  // m
 };
 
+// The `sim:` section of default.yaml (and trial.dt, the faults: section).
 struct SimParams {
-  double dt = 0.01;                  // s
-  double velocity_noise_std = 0.25;  // m/s, odometry noise per axis (std)
-  double yaw_rate_noise_std = 0.01;  // rad/s (std)
-  double range_noise_std = 0.1;      // m (std)
-  int range_period_steps = 1;        // a range every this many steps
-  double height_i = 1.0;             // m
-  double height_j = 1.0;             // m
-  double init_position_half_width = 3.0;  // m: initial world x, y uniform in [-w, w]
-  double init_yaw_half_width = 3.0;       // rad: initial yaws uniform in [-w, w]
-  FaultParams faults;                     // sensor faults (all off by default)
+  double dt = defaults::trial::dt;                                  // s
+  // m/s, odometry noise per axis (std)
+  double velocity_noise_std = defaults::sim::velocity_noise_std;
+  double yaw_rate_noise_std = defaults::sim::yaw_rate_noise_std;  // rad/s (std)
+  double range_noise_std = defaults::sim::range_noise_std;        // m (std)
+  int range_period_steps = defaults::sim::range_period_steps;     // a range every this many steps
+  double height_i = defaults::sim::height_i;                      // m
+  double height_j = defaults::sim::height_j;                      // m
+  // m: world x, y in [-w, w]
+  double init_position_half_width = defaults::sim::init_position_half_width;
+  double init_yaw_half_width = defaults::sim::init_yaw_half_width;  // rad: initial yaws in [-w, w]
+  // sensor faults (all off by default)
+  FaultParams faults;
 };
 
 class Simulator {
