@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <regex>
 #include <sstream>
 #include <string>
 
@@ -20,7 +19,13 @@ bool is_bool(const YAML::Node& n) {
 }
 
 bool is_integer(const YAML::Node& n) {
-  return std::regex_match(n.Scalar(), std::regex("[+-]?[0-9]+"));
+  // [+-]?[0-9]+ (std::regex here trips GCC 12's -Wmaybe-uninitialized in sanitizer builds)
+  const std::string& s = n.Scalar();
+  const std::size_t start = (!s.empty() && (s[0] == '+' || s[0] == '-')) ? 1 : 0;
+  if (s.size() == start) return false;
+  for (std::size_t i = start; i < s.size(); ++i)
+    if (s[i] < '0' || s[i] > '9') return false;
+  return true;
 }
 
 bool is_number(const YAML::Node& n) {
