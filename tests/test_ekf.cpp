@@ -292,7 +292,7 @@ TEST(EkfBank, GatedRangesOfAnNlosBurstDoNotRestartIt) {
 // projected steps) while the filter drifts off with a shrinking covariance, and the pair
 // flies apart (40 and 95 m RMSE). The default restart fires and the trial converges. Pinned
 // by its trial seed: if a change elsewhere stops this trial from being lost without the
-// restart, find another with `tools/scripts/obsloc-compare` on a default vs `restart_median_nis: 0`
+// restart, find another with `.venv/bin/obsloc-compare` on a default vs `restart_median_nis: 0`
 // campaign (docs/results.md, "Deviations from the paper": 2 of 600 trials).
 TEST(EkfBank, DefaultRestartRescuesACampaignTrialLostWithoutIt) {
   LoadedConfig on = load_config(std::nullopt);
