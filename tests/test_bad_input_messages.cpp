@@ -93,7 +93,8 @@ TEST(BadInputMessages, EstimatorNodeDropsAnAbsurdRangeAndSurvivesATimeFarAhead) 
 }
 
 TEST(BadInputMessages, EstimatorRunnerRefusesToPredictThroughHours) {
-  const LoadedConfig cfg = load_config(std::nullopt);
+  // One EKF, not the bank's 64: the hour allowed is 360000 predictions (minutes under ASan).
+  const LoadedConfig cfg = load_config_text(std::string("estimator:\n  kind: single\n"), "test");
   EstimatorRunner runner(cfg.config.estimator, cfg.config.ekf, cfg.config.trial.dt);
   const Input u = Input::Zero();
   runner.advance(0, u, 0.0, 2.0);
