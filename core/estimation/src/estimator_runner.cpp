@@ -63,7 +63,9 @@ MeasurementUpdate EstimatorRunner::advance(std::int64_t utime, const Input& u, d
           arrived.range = range.value_or(0.0);
           arrived.range_step = stamp(measured.range);
         }
-        update = fusion_.step(k, arrived, commanded.value_or(u));
+        // With a lag, a step inside a long interval can fuse an earlier range: keep it.
+        const MeasurementUpdate fused = fusion_.step(k, arrived, commanded.value_or(u));
+        if (k == last || fused.used || fused.gated) update = fused;
         ++stats_.prediction_substeps;
       }
     } else {

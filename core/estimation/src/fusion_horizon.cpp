@@ -1,11 +1,11 @@
 // The delayed fusion horizon: buffer by time stamp, fuse at now - lag, predict to now.
 #include "obsloc/estimation/fusion_horizon.hpp"
 
-#include "obsloc/estimation/range_measurement.hpp"
-
 #include <stdexcept>
 #include <string>
 #include <utility>
+
+#include "obsloc/estimation/range_measurement.hpp"
 
 namespace obsloc {
 
