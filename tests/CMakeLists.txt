@@ -10,9 +10,11 @@ target_link_libraries(obsloc_tests PRIVATE obsloc_app obsloc_fuzz_targets GTest:
 target_compile_definitions(obsloc_tests PRIVATE
   OBSLOC_CLI="$<TARGET_FILE:obsloc>"
   OBSLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-# White-box tests of the NMPC residuals (test_nmpc_costs.cpp) read control's private header.
-target_include_directories(obsloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/core/control/src)
-target_link_libraries(obsloc_tests PRIVATE Ceres::ceres)
+# White-box tests read private headers: the NMPC residuals (test_nmpc_costs.cpp, control) and
+# the LCM messages (io, the only layer that sees them; the tests play the other end of a bus).
+target_include_directories(obsloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/core/control/src
+                           ${CMAKE_SOURCE_DIR}/core/io/src)
+target_link_libraries(obsloc_tests PRIVATE Ceres::ceres obsloc_lcmtypes)
 add_dependencies(obsloc_tests obsloc)
 gtest_discover_tests(obsloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 

@@ -14,10 +14,15 @@
 
 #include "obsloc/io/event_log.hpp"
 #include "obsloc/io/flight_log.hpp"
-#include "obsloc/io/messages.hpp"
+#include "lcm_test_messages.hpp"
 
 namespace obsloc {
 namespace {
+
+using test::command_input;
+using test::command_message;
+using test::odometry_message;
+using test::range_message;
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;

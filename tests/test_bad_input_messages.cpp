@@ -12,10 +12,15 @@
 #include "obsloc/estimation/estimator_runner.hpp"
 #include "obsloc/io/flight_log.hpp"
 #include "obsloc/app/live_nodes.hpp"
-#include "obsloc/io/messages.hpp"
+#include "lcm_test_messages.hpp"
 
 namespace obsloc {
 namespace {
+
+using test::command_input;
+using test::command_message;
+using test::odometry_message;
+using test::range_message;
 
 using ::testing::HasSubstr;
 
@@ -37,7 +42,7 @@ TEST(BadInputMessages, InvalidReasonNamesImpossibleValues) {
 
 class Collect {
  public:
-  // The plain-function API, like the nodes (core/app/src/live_nodes.cpp, subscribe_raw: GCC's
+  // The plain-function API, like the nodes (core/app/src/core/io/src/lcm_bus.cpp: GCC's
   // -fsanitize=vptr mis-instruments LCM's pointer-to-member handler calls).
   explicit Collect(lcm::LCM& lcm) { lcm.subscribeFunction("RELATIVE_ESTIMATE", &Collect::on, this); }
   std::vector<relative_estimate_t> got;
@@ -51,13 +56,14 @@ class Collect {
 
 TEST(BadInputMessages, EstimatorNodeDropsAnAbsurdRangeAndSurvivesATimeFarAhead) {
   const LoadedConfig cfg = load_config_text("trial:\n  duration: 10\n", "test");
-  lcm::LCM lcm("memq://");
+  LcmBus bus("memq://");
+  lcm::LCM& lcm = bus.native();
   ASSERT_TRUE(lcm.good());
   Collect rec(lcm);
   std::vector<std::string> lines;
   EstimatorNodeOptions opt;
   opt.log = [&](const std::string& s) { lines.push_back(s); };
-  EstimatorNode est(lcm, cfg.config, opt);
+  EstimatorNode est(bus, cfg.config, opt);
   auto step = [&](std::int64_t u, double range) {
     const odometry_t oi = odometry_message(u, 0, 0.5, 0.1, 0, 1);
     const odometry_t oj = odometry_message(u, 1, -0.3, 0.4, 0, 1);
@@ -65,14 +71,14 @@ TEST(BadInputMessages, EstimatorNodeDropsAnAbsurdRangeAndSurvivesATimeFarAhead) 
     lcm.publish("ODOMETRY_I", &oi);
     lcm.publish("ODOMETRY_J", &oj);
     lcm.publish("RANGE", &r);
-    handle_pending(lcm);
+    bus.handle_pending();
   };
   step(0, 2.0);
   step(10000, 2.0);
   ASSERT_EQ(rec.got.size(), 2u);
   const range_t absurd = range_message(20000, 1e9);
   lcm.publish("RANGE", &absurd);
-  handle_pending(lcm);
+  bus.handle_pending();
   EXPECT_EQ(at(est.counts().invalid, "RANGE"), 1);
   step(20000, 2.0);
   ASSERT_EQ(rec.got.size(), 3u);

@@ -212,13 +212,13 @@ TEST(FlightCsv, ReplayHandlesGapsAndIrregularTimes) {
   EXPECT_GT(est["prediction_substeps"].get<long>(), static_cast<long>(log.samples.size()));
   EXPECT_GT(out.report["held_values"]["i.vx"].get<long>(), 0);
   for (const auto& e : out.estimates) {
-    ASSERT_TRUE(std::isfinite(e.x) && std::isfinite(e.y) && std::isfinite(e.psi));
+    ASSERT_TRUE(e.x.allFinite() && e.P.allFinite());
   }
   // During the gap the estimate says it predicts only.
   bool saw_gap = false;
   for (const auto& e : out.estimates) {
     if (e.utime > 3'500'000 && e.utime < 6'500'000) {
-      EXPECT_FALSE(e.range_used);
+      EXPECT_FALSE(e.update.used);
       saw_gap = true;
     }
   }

@@ -13,11 +13,16 @@
 #include "obsloc/io/config.hpp"
 #include "obsloc/io/flight_log.hpp"
 #include "obsloc/app/live_nodes.hpp"
-#include "obsloc/io/messages.hpp"
+#include "lcm_test_messages.hpp"
 #include "obsloc/app/trial.hpp"
 
 namespace obsloc {
 namespace {
+
+using test::command_input;
+using test::command_message;
+using test::odometry_message;
+using test::range_message;
 
 using namespace std::chrono_literals;
 
@@ -25,7 +30,7 @@ using namespace std::chrono_literals;
 class Recorder {
  public:
   Recorder(lcm::LCM& lcm, const std::vector<std::string>& channels) {
-    // The plain-function API, like the nodes (core/app/src/live_nodes.cpp, subscribe_raw: GCC's
+    // The plain-function API, like the nodes (core/app/src/core/io/src/lcm_bus.cpp: GCC's
     // -fsanitize=vptr mis-instruments LCM's pointer-to-member handler calls).
     const auto on = [](const lcm::ReceiveBuffer* rbuf, const std::string& channel, Recorder* self) {
       self->on(rbuf, channel);
@@ -89,53 +94,53 @@ TEST(LiveNodes, LockstepOnMemqReproducesTheInProcessTrial) {
   run_trial(cfg, spec);
   const FlightLog trial = read_lcm_flight_log(spec.log_path);
 
-  lcm::LCM lcm("memq://");
+  LcmBus bus("memq://");
+  lcm::LCM& lcm = bus.native();
   ASSERT_TRUE(lcm.good());
   Recorder rec(lcm, {"RELATIVE_ESTIMATE", "VELOCITY_COMMAND", "GROUND_TRUTH"});
   SimNodeOptions so;
   so.seed = seed;
   so.duration = duration;
   so.lockstep = true;
-  SimNode sim(lcm, cfg, so);
-  EstimatorNode est(lcm, cfg.config, EstimatorNodeOptions{});
+  SimNode sim(bus, cfg, so);
+  EstimatorNode est(bus, cfg.config, EstimatorNodeOptions{});
   ControllerNodeOptions co;
   co.controller = "random";
   co.seed = seed;
   co.estimate_timeout_s = 3600.0;
-  ControllerNode ctl(lcm, cfg, co);
+  ControllerNode ctl(bus, cfg, co);
 
   const auto later = WallClock::now() + 1h;  // forces a step without a range to close
   sim.start();
   while (!sim.finished()) {
     for (int round = 0; round < 4 && !sim.command_current(); ++round) {
-      handle_pending(lcm);
+      bus.handle_pending();
       ctl.poll(WallClock::now());
-      handle_pending(lcm);
+      bus.handle_pending();
       if (!sim.command_current()) {
         est.poll(later);
-        handle_pending(lcm);
+        bus.handle_pending();
         ctl.poll(WallClock::now());
-        handle_pending(lcm);
+        bus.handle_pending();
       }
     }
     ASSERT_TRUE(sim.command_current()) << "no command for step " << sim.steps_done();
     sim.step();
   }
-  handle_pending(lcm);
+  bus.handle_pending();
 
   const auto live = rec.get<relative_estimate_t>("RELATIVE_ESTIMATE");
   ASSERT_EQ(live.size(), trial.estimates.size());
   for (std::size_t k = 0; k < live.size(); ++k) {
-    ASSERT_EQ(live[k].utime, trial.estimates[k].utime);
-    ASSERT_EQ(live[k].x, trial.estimates[k].x) << k;
-    ASSERT_EQ(live[k].y, trial.estimates[k].y) << k;
-    ASSERT_EQ(live[k].psi, trial.estimates[k].psi) << k;
-    ASSERT_EQ(live[k].covariance[0][0], trial.estimates[k].covariance[0][0]) << k;
+    const EstimateRecord e = to_record(live[k]);
+    ASSERT_EQ(e.utime, trial.estimates[k].utime);
+    ASSERT_EQ(e.x, trial.estimates[k].x) << k;
+    ASSERT_EQ(e.P, trial.estimates[k].P) << k;
   }
   const auto cmds = rec.get<velocity_command_t>("VELOCITY_COMMAND");
   ASSERT_GE(cmds.size(), trial.commands.size());
   for (std::size_t k = 0; k < trial.commands.size(); ++k) {
-    ASSERT_EQ(command_input(cmds[k]), command_input(trial.commands[k])) << k;
+    ASSERT_EQ(command_input(cmds[k]), trial.commands[k].u) << k;
   }
   EXPECT_EQ(rec.count("GROUND_TRUTH"), trial.samples.size());
   EXPECT_EQ(sim.counts().dropped() + est.counts().dropped() + ctl.counts().dropped(), 0);
@@ -144,14 +149,15 @@ TEST(LiveNodes, LockstepOnMemqReproducesTheInProcessTrial) {
 
 TEST(LiveNodes, EstimatorDropsAndCountsBadMessagesAndKeepsGoing) {
   const LoadedConfig cfg = config_for(10.0);
-  lcm::LCM lcm("memq://");
+  LcmBus bus("memq://");
+  lcm::LCM& lcm = bus.native();
   Recorder rec(lcm, {"RELATIVE_ESTIMATE"});
-  EstimatorNode est(lcm, cfg.config, EstimatorNodeOptions{});
+  EstimatorNode est(bus, cfg.config, EstimatorNodeOptions{});
   auto step = [&](std::int64_t u, double range) {
     publish(lcm, "ODOMETRY_I", odometry_message(u, 0, 0.5, 0.1, 0.0, 1.0));
     publish(lcm, "ODOMETRY_J", odometry_message(u, 1, -0.3, 0.4, 0.0, 1.0));
     publish(lcm, "RANGE", range_message(u, range));
-    handle_pending(lcm);
+    bus.handle_pending();
   };
   step(0, 2.0);
   step(10000, 2.0);
@@ -165,9 +171,9 @@ TEST(LiveNodes, EstimatorDropsAndCountsBadMessagesAndKeepsGoing) {
   publish(lcm, "RANGE", range_message(20000, -0.5));                       // negative
   publish(lcm, "RANGE", range_message(20000, NAN));
   publish(lcm, "ODOMETRY_I", odometry_message(5000, 0, 0, 0, 0, 1));       // stale (before 10 ms)
-  handle_pending(lcm);
+  bus.handle_pending();
   EXPECT_EQ(rec.count("RELATIVE_ESTIMATE"), 2u);  // nothing came of them
-  const NodeCounts& c = est.counts();
+  const ChannelCounts& c = est.counts();
   EXPECT_EQ(at(c.malformed, "ODOMETRY_I"), 1);
   EXPECT_EQ(at(c.malformed, "ODOMETRY_J"), 1);
   EXPECT_EQ(at(c.invalid, "ODOMETRY_I"), 2);
@@ -187,20 +193,21 @@ TEST(LiveNodes, EstimatorDropsAndCountsBadMessagesAndKeepsGoing) {
 
 TEST(LiveNodes, EstimatorPredictsWithoutRangesAndHoldsMissingOdometry) {
   const LoadedConfig cfg = config_for(10.0);
-  lcm::LCM lcm("memq://");
+  LcmBus bus("memq://");
+  lcm::LCM& lcm = bus.native();
   Recorder rec(lcm, {"RELATIVE_ESTIMATE"});
   EstimatorNodeOptions opt;
   opt.range_stale_s = 0.2;
   std::vector<std::string> lines;
   opt.log = [&](const std::string& s) { lines.push_back(s); };
-  EstimatorNode est(lcm, cfg.config, opt);
+  EstimatorNode est(bus, cfg.config, opt);
   const auto later = WallClock::now() + 1h;
   for (int k = 0; k <= 50; ++k) {
     const std::int64_t u = k * 10000;
     publish(lcm, "ODOMETRY_I", odometry_message(u, 0, 0.5, 0.0, 0.0, 1.0));
     if (k != 7) publish(lcm, "ODOMETRY_J", odometry_message(u, 1, 0.0, 0.5, 0.0, 1.0));
     if (k < 10 || k > 40) publish(lcm, "RANGE", range_message(u, 2.0));
-    handle_pending(lcm);
+    bus.handle_pending();
     est.poll(later);  // a step without a range (or without J) closes when its wait runs out
   }
   const auto e = rec.get<relative_estimate_t>("RELATIVE_ESTIMATE");
@@ -219,14 +226,15 @@ TEST(LiveNodes, EstimatorPredictsWithoutRangesAndHoldsMissingOdometry) {
 
 TEST(LiveNodes, EstimatorRestartsOnAClockReset) {
   const LoadedConfig cfg = config_for(10.0);
-  lcm::LCM lcm("memq://");
+  LcmBus bus("memq://");
+  lcm::LCM& lcm = bus.native();
   Recorder rec(lcm, {"RELATIVE_ESTIMATE"});
-  EstimatorNode est(lcm, cfg.config, EstimatorNodeOptions{});
+  EstimatorNode est(bus, cfg.config, EstimatorNodeOptions{});
   for (std::int64_t u : {5'000'000, 5'010'000, 10'000, 20'000}) {
     publish(lcm, "ODOMETRY_I", odometry_message(u, 0, 0.5, 0.0, 0.0, 1.0));
     publish(lcm, "ODOMETRY_J", odometry_message(u, 1, 0.0, 0.5, 0.0, 1.0));
     publish(lcm, "RANGE", range_message(u, 2.0));
-    handle_pending(lcm);
+    bus.handle_pending();
   }
   const auto e = rec.get<relative_estimate_t>("RELATIVE_ESTIMATE");
   ASSERT_EQ(e.size(), 4u);
@@ -236,13 +244,14 @@ TEST(LiveNodes, EstimatorRestartsOnAClockReset) {
 
 TEST(LiveNodes, ControllerDropsBadEstimatesAndFailsSafe) {
   const LoadedConfig cfg = config_for(10.0);
-  lcm::LCM lcm("memq://");
+  LcmBus bus("memq://");
+  lcm::LCM& lcm = bus.native();
   Recorder rec(lcm, {"VELOCITY_COMMAND", "CONTROLLER_STATUS"});
   ControllerNodeOptions opt;
   opt.controller = "random";
   opt.estimate_timeout_s = 0.05;
   opt.failsafe_period_s = 0.01;
-  ControllerNode ctl(lcm, cfg, opt);
+  ControllerNode ctl(bus, cfg, opt);
   auto estimate = [](std::int64_t u) {
     relative_estimate_t e{};
     e.utime = u;
@@ -253,9 +262,9 @@ TEST(LiveNodes, ControllerDropsBadEstimatesAndFailsSafe) {
     return e;
   };
   publish(lcm, "RELATIVE_ESTIMATE", estimate(0));
-  handle_pending(lcm);
+  bus.handle_pending();
   ctl.poll(WallClock::now());
-  handle_pending(lcm);
+  bus.handle_pending();
   ASSERT_EQ(rec.count("VELOCITY_COMMAND"), 1u);
   const Input first = command_input(rec.get<velocity_command_t>("VELOCITY_COMMAND")[0]);
   EXPECT_GT(first.norm(), 0.0);
@@ -268,9 +277,9 @@ TEST(LiveNodes, ControllerDropsBadEstimatesAndFailsSafe) {
   publish(lcm, "RELATIVE_ESTIMATE", bad);
   publish_bytes(lcm, "RELATIVE_ESTIMATE", {1, 2, 3, 4, 5, 6, 7, 8, 9});
   publish(lcm, "RELATIVE_ESTIMATE", estimate(0));  // the same time again: stale
-  handle_pending(lcm);
+  bus.handle_pending();
   ctl.poll(WallClock::now());
-  handle_pending(lcm);
+  bus.handle_pending();
   EXPECT_EQ(rec.count("VELOCITY_COMMAND"), 1u);
   EXPECT_EQ(at(ctl.counts().invalid, "RELATIVE_ESTIMATE"), 2);
   EXPECT_EQ(at(ctl.counts().malformed, "RELATIVE_ESTIMATE"), 1);
@@ -283,7 +292,7 @@ TEST(LiveNodes, ControllerDropsBadEstimatesAndFailsSafe) {
   EXPECT_TRUE(ctl.failsafe_active());
   ctl.poll(t0 + 105ms);  // within the period: nothing new
   ctl.poll(t0 + 120ms);
-  handle_pending(lcm);
+  bus.handle_pending();
   const auto cmds = rec.get<velocity_command_t>("VELOCITY_COMMAND");
   const auto status = rec.get<controller_status_t>("CONTROLLER_STATUS");
   ASSERT_EQ(cmds.size(), 3u);
@@ -293,9 +302,9 @@ TEST(LiveNodes, ControllerDropsBadEstimatesAndFailsSafe) {
 
   // Estimates again: normal commands, the random schedule caught up over the gap.
   publish(lcm, "RELATIVE_ESTIMATE", estimate(2'000'000));
-  handle_pending(lcm);
+  bus.handle_pending();
   ctl.poll(WallClock::now());
-  handle_pending(lcm);
+  bus.handle_pending();
   EXPECT_FALSE(ctl.failsafe_active());
   const auto after = rec.get<velocity_command_t>("VELOCITY_COMMAND");
   ASSERT_EQ(after.size(), 4u);
@@ -305,20 +314,21 @@ TEST(LiveNodes, ControllerDropsBadEstimatesAndFailsSafe) {
 
 TEST(LiveNodes, ControllerAnswersOnlyTheNewestQueuedEstimate) {
   const LoadedConfig cfg = config_for(10.0);
-  lcm::LCM lcm("memq://");
+  LcmBus bus("memq://");
+  lcm::LCM& lcm = bus.native();
   Recorder rec(lcm, {"VELOCITY_COMMAND"});
   ControllerNodeOptions opt;
   opt.estimate_timeout_s = 3600;
-  ControllerNode ctl(lcm, cfg, opt);
+  ControllerNode ctl(bus, cfg, opt);
   for (std::int64_t u : {0, 10000, 20000, 30000}) {
     relative_estimate_t e{};
     e.utime = u;
     e.hypotheses = 1;
     publish(lcm, "RELATIVE_ESTIMATE", e);
   }
-  handle_pending(lcm);
+  bus.handle_pending();
   ctl.poll(WallClock::now());
-  handle_pending(lcm);
+  bus.handle_pending();
   const auto cmds = rec.get<velocity_command_t>("VELOCITY_COMMAND");
   ASSERT_EQ(cmds.size(), 1u);
   EXPECT_EQ(cmds[0].utime, 30000);
@@ -327,12 +337,13 @@ TEST(LiveNodes, ControllerAnswersOnlyTheNewestQueuedEstimate) {
 
 TEST(LiveNodes, ControllerFollowsAnExternalFormationReference) {
   const LoadedConfig cfg = config_for(10.0);  // scenario localize: no task of its own
-  lcm::LCM lcm("memq://");
+  LcmBus bus("memq://");
+  lcm::LCM& lcm = bus.native();
   Recorder rec(lcm, {"CONTROLLER_STATUS", "FORMATION_REFERENCE"});
   ControllerNodeOptions opt;
   opt.controller = "nmpc";
   opt.estimate_timeout_s = 3600;
-  ControllerNode ctl(lcm, cfg, opt);
+  ControllerNode ctl(bus, cfg, opt);
   auto estimate = [&](std::int64_t u) {
     relative_estimate_t e{};
     e.utime = u;
@@ -342,9 +353,9 @@ TEST(LiveNodes, ControllerFollowsAnExternalFormationReference) {
     for (int k = 0; k < 3; ++k) e.covariance[k][k] = 0.01;
     e.hypotheses = 1;
     publish(lcm, "RELATIVE_ESTIMATE", e);
-    handle_pending(lcm);
+    bus.handle_pending();
     ctl.poll(WallClock::now());
-    handle_pending(lcm);
+    bus.handle_pending();
   };
   estimate(0);
   formation_reference_t ref{};
@@ -368,18 +379,19 @@ TEST(LiveNodes, ControllerFollowsAnExternalFormationReference) {
 
 TEST(LiveNodes, SimHoldsTheLastGoodCommand) {
   const LoadedConfig cfg = config_for(1.0);
-  lcm::LCM lcm("memq://");
+  LcmBus bus("memq://");
+  lcm::LCM& lcm = bus.native();
   Recorder rec(lcm, {"ODOMETRY_I", "RANGE", "GROUND_TRUTH", "TRIAL_META"});
   SimNodeOptions opt;
   opt.duration = 1.0;
   opt.meta_controller = "random";
-  SimNode sim(lcm, cfg, opt);
+  SimNode sim(bus, cfg, opt);
   sim.start();
   EXPECT_EQ(sim.held_command(), Input::Zero());  // hovering until a command comes
   Input u;
   u << 1.0, -0.5, 0.0, 0.2, 0.3, 0.0;
   publish(lcm, "VELOCITY_COMMAND", command_message(0, u));
-  handle_pending(lcm);
+  bus.handle_pending();
   EXPECT_TRUE(sim.command_current());
   sim.step();
   velocity_command_t bad = command_message(10000, u);
@@ -387,14 +399,14 @@ TEST(LiveNodes, SimHoldsTheLastGoodCommand) {
   publish(lcm, "VELOCITY_COMMAND", bad);
   publish_bytes(lcm, "VELOCITY_COMMAND", {0});
   publish(lcm, "VELOCITY_COMMAND", command_message(-5, Input::Zero()));  // negative time
-  handle_pending(lcm);
+  bus.handle_pending();
   EXPECT_EQ(sim.held_command(), u);
   EXPECT_FALSE(sim.command_current());
   sim.step();  // flies the held command
   EXPECT_EQ(sim.report()["steps_with_old_command"].get<long>(), 1);
   EXPECT_EQ(sim.counts().dropped(), 3);
   while (!sim.finished()) sim.step();
-  handle_pending(lcm);
+  bus.handle_pending();
   EXPECT_EQ(sim.steps_done(), 100);
   EXPECT_EQ(rec.count("ODOMETRY_I"), 101u);  // t = 0 announcement + 100 steps
   EXPECT_EQ(rec.count("RANGE"), 100u);

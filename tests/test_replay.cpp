@@ -15,12 +15,18 @@
 #include "obsloc/io/config.hpp"
 #include "obsloc/estimation/estimator_runner.hpp"
 #include "obsloc/io/flight_log.hpp"
-#include "obsloc/io/messages.hpp"
+#include "lcm_test_messages.hpp"
+#include "obsloc/io/channels.hpp"
 #include "obsloc/app/replay.hpp"
 #include "obsloc/app/trial.hpp"
 
 namespace obsloc {
 namespace {
+
+using test::command_input;
+using test::command_message;
+using test::odometry_message;
+using test::range_message;
 
 namespace fs = std::filesystem;
 
@@ -51,17 +57,15 @@ SimRun run_sim(const std::string& name, const std::string& controller, std::uint
   return run;
 }
 
-void expect_same_estimates(const std::vector<relative_estimate_t>& a,
-                           const std::vector<relative_estimate_t>& b, double tol) {
+void expect_same_estimates(const std::vector<EstimateRecord>& a,
+                           const std::vector<EstimateRecord>& b, double tol) {
   ASSERT_EQ(a.size(), b.size());
   for (std::size_t k = 0; k < a.size(); ++k) {
     ASSERT_EQ(a[k].utime, b[k].utime) << k;
-    ASSERT_NEAR(a[k].x, b[k].x, tol) << "at utime " << a[k].utime;
-    ASSERT_NEAR(a[k].y, b[k].y, tol) << "at utime " << a[k].utime;
-    ASSERT_NEAR(a[k].psi, b[k].psi, tol) << "at utime " << a[k].utime;
+    for (int i = 0; i < 3; ++i) ASSERT_NEAR(a[k].x[i], b[k].x[i], tol) << "at utime " << a[k].utime;
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) ASSERT_NEAR(a[k].covariance[r][c], b[k].covariance[r][c], tol);
-    ASSERT_EQ(a[k].range_used, b[k].range_used);
+      for (int c = 0; c < 3; ++c) ASSERT_NEAR(a[k].P(r, c), b[k].P(r, c), tol);
+    ASSERT_EQ(a[k].update.used, b[k].update.used);
     ASSERT_EQ(a[k].hypotheses, b[k].hypotheses);
   }
 }
@@ -106,7 +110,7 @@ TEST(Replay, SimLogWithAFusionLagGivesTheInProcessEstimates) {
   ASSERT_EQ(plain.log.estimates.size(), sim.log.estimates.size());
   double diff = 0.0;
   for (std::size_t k = 0; k < plain.log.estimates.size(); ++k)
-    diff = std::max(diff, std::abs(plain.log.estimates[k].x - sim.log.estimates[k].x));
+    diff = std::max(diff, std::abs(plain.log.estimates[k].x[0] - sim.log.estimates[k].x[0]));
   EXPECT_GT(diff, 1e-6);
 }
 
@@ -149,7 +153,7 @@ TEST(Replay, WhatIfRandomReproducesTheRecordedRandomCommands) {
   ASSERT_EQ(sim.log.commands.size(), sim.log.samples.size() - 1);
   for (std::size_t k = 0; k < sim.log.commands.size(); ++k) {
     EXPECT_EQ(whatif[k].utime, sim.log.commands[k].utime);
-    EXPECT_EQ(command_input(whatif[k]), command_input(sim.log.commands[k])) << k;
+    EXPECT_EQ(command_input(whatif[k]), sim.log.commands[k].u) << k;
   }
 }
 
@@ -279,7 +283,7 @@ TEST(EstimatorRunner, SplitsLongIntervalsAndReportsOutages) {
   runner.advance(35000, u, 0.0, std::nullopt);  // 25 ms: 3 sub-steps of <= 10 ms (8333, 8333, 8334 us)
   EXPECT_EQ(runner.stats().prediction_substeps, 4);
   EXPECT_EQ(runner.stats().split_intervals, 1);
-  EXPECT_FALSE(estimate_message(runner).range_used);
+  EXPECT_FALSE(estimate_record(runner).update.used);
   EXPECT_FALSE(runner.range_stale());
   runner.advance(600000, u, 0.0, std::nullopt);
   EXPECT_TRUE(runner.range_stale());
@@ -287,7 +291,7 @@ TEST(EstimatorRunner, SplitsLongIntervalsAndReportsOutages) {
   EXPECT_EQ(runner.stats().range_outages, 1);
   runner.advance(610000, u, 0.0, 3.0);
   EXPECT_TRUE(runner.outage_ended());
-  EXPECT_TRUE(estimate_message(runner).range_used);
+  EXPECT_TRUE(estimate_record(runner).update.used);
   EXPECT_NEAR(runner.stats().longest_range_gap_s, 0.6, 1e-12);
   EXPECT_THROW(runner.advance(610000, u, 0.0, std::nullopt), std::invalid_argument);
 

@@ -7,6 +7,8 @@ add_library(obsloc_app STATIC
   src/controller_factory.cpp
   src/live_nodes.cpp
   src/replay.cpp
-  src/trial.cpp)
+  src/run_meta.cpp
+  src/trial.cpp
+  src/trial_tally.cpp)
 target_include_directories(obsloc_app PUBLIC include ${CMAKE_CURRENT_BINARY_DIR}/include)
 target_link_libraries(obsloc_app PUBLIC obsloc_io PRIVATE fmt::fmt obsloc_warnings)

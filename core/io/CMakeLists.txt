@@ -9,10 +9,12 @@ add_library(obsloc_io STATIC
   src/config.cpp
   src/event_log.cpp
   src/flight_log.cpp
+  src/lcm_bus.cpp
+  src/lcm_messages.cpp
   src/message_sink.cpp
-  src/messages.cpp
+  src/records.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp)
 target_include_directories(obsloc_io PUBLIC include)
 target_link_libraries(obsloc_io
-  PUBLIC obsloc_estimation obsloc_control obsloc_sim obsloc_lcmtypes nlohmann_json::nlohmann_json
-  PRIVATE yaml-cpp fmt::fmt obsloc_warnings)
+  PUBLIC obsloc_estimation obsloc_control obsloc_sim nlohmann_json::nlohmann_json
+  PRIVATE obsloc_lcmtypes yaml-cpp fmt::fmt obsloc_warnings)

@@ -21,14 +21,15 @@ set(OBSLOC_FUZZ_NAMES config flight_csv lcm_decode)
 
 add_library(obsloc_fuzz_targets STATIC fuzz_config.cpp fuzz_flight_csv.cpp fuzz_lcm_decode.cpp)
 target_include_directories(obsloc_fuzz_targets PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
-                           PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
-target_link_libraries(obsloc_fuzz_targets PUBLIC obsloc_io PRIVATE obsloc_warnings)
+                           PRIVATE ${CMAKE_CURRENT_BINARY_DIR} ${CMAKE_SOURCE_DIR}/core/io/src)
+target_link_libraries(obsloc_fuzz_targets PUBLIC obsloc_io PRIVATE obsloc_lcmtypes obsloc_warnings)
 
 if(OBSLOC_FUZZ)
   # Only the core sources the targets reach (config, flight log, messages and what they call;
   # a missing one is a link error of the fuzz build): the NMPC and observability sources are
   # Ceres-heavy and would take most of the fuzz build's time.
-  set(OBSLOC_FUZZ_CORE_SOURCES io/src/config io/src/event_log io/src/flight_log io/src/messages
+  set(OBSLOC_FUZZ_CORE_SOURCES io/src/config io/src/event_log io/src/flight_log
+      io/src/lcm_messages io/src/records
       sim/src/faults sim/src/simulator model/src/rng control/src/task
       estimation/src/fusion_horizon estimation/src/ekf estimation/src/range_measurement
       model/src/relative_model model/src/range_model)
@@ -39,6 +40,7 @@ if(OBSLOC_FUZZ)
   foreach(layer model estimation control sim io)
     target_include_directories(obsloc_fuzz_core PUBLIC ${CMAKE_SOURCE_DIR}/core/${layer}/include)
   endforeach()
+  target_include_directories(obsloc_fuzz_core PUBLIC ${CMAKE_SOURCE_DIR}/core/io/src)
   target_include_directories(obsloc_fuzz_core SYSTEM PUBLIC
     $<TARGET_PROPERTY:Ceres::ceres,INTERFACE_INCLUDE_DIRECTORIES>)
   target_link_libraries(obsloc_fuzz_core

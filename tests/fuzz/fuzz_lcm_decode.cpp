@@ -1,5 +1,5 @@
 // libFuzzer target: decoding of every obsloc LCM type (lcmtypes/*.lcm) with decode_message()
-// (core/io/include/obsloc/io/messages.hpp), the path every received or logged message takes. The
+// (core/io/src/lcm_messages.hpp), the path every received or logged message takes. The
 // input is one message payload and is tried as each type (the 8-byte fingerprint picks at most
 // one). decode_message() must not crash or throw; a decoded message must pass invalid_reason()
 // without crashing, have the input's size, and re-encode to bytes that decode to themselves.
@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "fuzz_common.hpp"
-#include "obsloc/io/messages.hpp"
+#include "lcm_messages.hpp"
 
 #include "fuzz_lcm_includes.inc"
 

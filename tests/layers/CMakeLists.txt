@@ -1,5 +1,6 @@
 # The layers' direction, enforced by the build: each case is a source of one layer that
-# includes a header of a layer above it (or a generated LCM type outside io); it is built by
+# includes a header of a layer above it (or a generated LCM type, or io's private message
+# conversions, outside io); it is built by
 # ctest and must fail to compile with "No such file" for exactly that header.
 set(OBSLOC_LAYER_CASES
   "model:obsloc_model:obsloc/estimation/ekf.hpp"
@@ -8,7 +9,9 @@ set(OBSLOC_LAYER_CASES
   "control:obsloc_control:obsloc/sim/simulator.hpp"
   "sim:obsloc_sim:obsloc/io/config.hpp"
   "sim_lcm:obsloc_sim:obsloc/odometry_t.hpp"
-  "io:obsloc_io:obsloc/app/trial.hpp")
+  "io:obsloc_io:obsloc/app/trial.hpp"
+  "app_lcm:obsloc_app:obsloc/relative_estimate_t.hpp"
+  "app_lcm_private:obsloc_app:lcm_messages.hpp")
 foreach(case ${OBSLOC_LAYER_CASES})
   string(REPLACE ":" ";" parts ${case})
   list(GET parts 0 name)

@@ -23,6 +23,7 @@
 #include "obsloc/sim/metrics.hpp"
 #include "obsloc/control/nmpc.hpp"
 #include "obsloc/sim/simulator.hpp"
+#include "obsloc/app/run_meta.hpp"
 #include "obsloc/app/trial.hpp"
 
 namespace {

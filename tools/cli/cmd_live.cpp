@@ -298,8 +298,8 @@ int run_live(const LiveCmdOptions& o) {
         if (t == truth.end()) continue;
         const State& x = t->second->relative;
         summary["final"] = {{"t", static_cast<double>(it->utime) / 1e6},
-                            {"position_error", std::hypot(it->x - x[0], it->y - x[1])},
-                            {"yaw_error", std::abs(wrap_angle(it->psi - x[2]))}};
+                            {"position_error", std::hypot(it->x[0] - x[0], it->x[1] - x[1])},
+                            {"yaw_error", std::abs(wrap_angle(it->x[2] - x[2]))}};
         break;
       }
       const auto result = evaluate_estimates(log, log.estimates, cfg.config);

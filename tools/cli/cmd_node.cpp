@@ -13,7 +13,7 @@ std::optional<double> positive_or_none(const std::optional<double>& d) {
   return std::nullopt;
 }
 
-void print_drop_summary(const std::string& node, const NodeCounts& c) {
+void print_drop_summary(const std::string& node, const ChannelCounts& c) {
   long malformed = 0, invalid = 0, stale = 0;
   for (const auto& [k, v] : c.malformed) malformed += v;
   for (const auto& [k, v] : c.invalid) invalid += v;
@@ -36,8 +36,8 @@ int run_node_sim(const SimCmdOptions& o) {
   opt.lockstep_timeout_s = o.lockstep_timeout;
   opt.meta_controller = o.meta_controller;
   opt.relative_yaw = o.relative_yaw;
-  auto lcm = open_lcm(o.common.lcm_url);
-  SimNode node(*lcm, cfg, opt);
+  LcmBus bus(o.common.lcm_url);
+  SimNode node(bus, cfg, opt);
   node.run(stop_requested);
   const auto report = node.report();
   log_line(fmt::format("obsloc node sim: {} steps, {:.2f} s simulated in {:.2f} s wall ({:.2f}x)",
@@ -57,8 +57,8 @@ int run_node_estimator(const EstimatorCmdOptions& o) {
   opt.range_stale_s = o.range_stale;
   opt.duration = positive_or_none(o.common.duration);
   opt.log = log_line;
-  auto lcm = open_lcm(o.common.lcm_url);
-  EstimatorNode node(*lcm, cfg.config, opt);
+  LcmBus bus(o.common.lcm_url);
+  EstimatorNode node(bus, cfg.config, opt);
   node.run(stop_requested);
   const auto report = node.report();
   log_line(fmt::format("obsloc node estimator: {} estimates, {} without a range",
@@ -79,8 +79,8 @@ int run_node_controller(const ControllerCmdOptions& o) {
   opt.failsafe_period_s = o.failsafe_period;
   opt.duration = positive_or_none(o.common.duration);
   opt.log = log_line;
-  auto lcm = open_lcm(o.common.lcm_url);
-  ControllerNode node(*lcm, cfg, opt);
+  LcmBus bus(o.common.lcm_url);
+  ControllerNode node(bus, cfg, opt);
   node.run(stop_requested);
   const auto report = node.report();
   log_line(fmt::format("obsloc node controller ({}): {} estimates answered, {} superseded, {} "

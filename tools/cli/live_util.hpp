@@ -1,4 +1,4 @@
-// Small helpers shared by the live subcommands: configuration, signals, LCM, reports.
+// Small helpers shared by the live subcommands: configuration, signals, reports.
 #pragma once
 
 #include <csignal>
@@ -8,7 +8,6 @@
 #include <vector>
 
 #include <fmt/format.h>
-#include <lcm/lcm-cpp.hpp>
 #include <nlohmann/json.hpp>
 
 #include "live_commands.hpp"
@@ -38,16 +37,6 @@ inline LoadedConfig load_node_config(const CommonNodeOptions& o) {
   std::vector<ConfigOverride> overrides;
   if (!o.scenario.empty()) overrides.push_back({"task.scenario", o.scenario, "--scenario"});
   return load_config(o.config, overrides);
-}
-
-inline std::unique_ptr<lcm::LCM> open_lcm(const std::string& url) {
-  auto lcm = std::make_unique<lcm::LCM>(url);
-  if (!lcm->good()) {
-    throw std::runtime_error(fmt::format(
-        "cannot open LCM at '{}' (UDP multicast needs a route for 224.0.0.0/4; in a private "
-        "network namespace: ip link set lo up; ip route add 224.0.0.0/4 dev lo)", url));
-  }
-  return lcm;
 }
 
 // One JSON line on stdout, written with a single write so that lines of several processes

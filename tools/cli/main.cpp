@@ -12,6 +12,7 @@
 #include "cli_checks.hpp"
 #include "live_commands.hpp"
 #include "obsloc/io/config.hpp"
+#include "obsloc/app/run_meta.hpp"
 #include "obsloc/app/trial.hpp"
 
 namespace {

@@ -20,6 +20,7 @@
 
 #include "obsloc/sim/metrics.hpp"
 #include "obsloc/model/rng.hpp"
+#include "obsloc/app/run_meta.hpp"
 #include "obsloc/app/trial.hpp"
 
 namespace obsloc {

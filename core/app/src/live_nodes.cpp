@@ -1,8 +1,6 @@
 // The live nodes: simulator, estimator and controller over LCM.
 #include "obsloc/app/live_nodes.hpp"
 
-#include <poll.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -11,160 +9,66 @@
 #include <stdexcept>
 
 #include <fmt/format.h>
-#include <lcm/lcm-cpp.hpp>
 
 #include "obsloc/app/controller_factory.hpp"
-#include "obsloc/io/messages.hpp"
+#include "obsloc/app/run_meta.hpp"
 #include "obsloc/app/trial.hpp"
+#include "obsloc/io/channels.hpp"
 
 namespace obsloc {
 namespace {
 
 using std::chrono::duration;
 using std::chrono::duration_cast;
-using std::chrono::nanoseconds;
 
 WallClock::duration wall(double seconds) {
   return duration_cast<WallClock::duration>(duration<double>(std::max(0.0, seconds)));
 }
 
-bool wait_readable(int fd, WallClock::duration timeout) {
-  const auto ns = std::max<std::int64_t>(0, duration_cast<nanoseconds>(timeout).count());
-  timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
-  pollfd p{fd, POLLIN, 0};
-  const int r = ppoll(&p, 1, &ts, nullptr);
-  if (r < 0) {
-    if (errno == EINTR) return false;  // a signal: let the caller look at its stop flag
-    throw std::runtime_error(fmt::format("LCM: poll failed: {}", std::strerror(errno)));
-  }
-  return r > 0;
-}
-
-void handle_or_throw(lcm::LCM& lcm) {
-  if (lcm.handle() != 0) throw std::runtime_error("LCM: handle() failed");
-}
-
-// Decodes and checks a received message; counts what is dropped.
-template <class Msg>
-bool receive(const lcm::ReceiveBuffer* rbuf, const std::string& channel, NodeCounts& counts,
-             Msg& out) {
-  if (!decode_message(rbuf->data, rbuf->data_size, out)) {
-    ++counts.malformed[channel];
-    return false;
-  }
-  if (!invalid_reason(out).empty()) {
-    ++counts.invalid[channel];
-    return false;
-  }
-  return true;
-}
-
 double seconds_of(std::int64_t utime) { return static_cast<double>(utime) / 1e6; }
 
-// LCM drops a subscription's messages beyond its queue capacity (30 by default) while the
-// handler is busy; a node that stalls briefly (an NMPC solve at --speed 10) must not lose them.
-constexpr int kQueueCapacity = 10000;
-
-template <auto Handler, class Node>
-void dispatch(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Node* node) {
-  (node->*Handler)(rbuf, channel);
-}
-
-// Subscribes node->*Handler (raw bytes: the node decodes and counts malformed messages itself).
-// Through LCM's plain-function API on purpose: LCM's member-function overload calls the handler
-// through a run-time pointer-to-member, and GCC 12's -fsanitize=vptr mis-instruments that call
-// (it checks a register that is only set on the virtual-function branch: a false "member
-// access within null pointer of type LCMMHUntypedSubscription" in the sanitizer build, or a
-// crash). Here the member is a compile-time constant, which GCC calls directly.
-template <auto Handler, class Node>
-lcm::Subscription* subscribe_raw(lcm::LCM& lcm, const char* channel, Node* node) {
-  lcm::Subscription* sub = lcm.subscribeFunction(channel, &dispatch<Handler, Node>, node);
-  sub->setQueueCapacity(kQueueCapacity);
-  return sub;
+// Subscribes node->*Handler to the records of `channel`.
+template <class Record, class Node>
+LcmBus::Subscription subscribe(LcmBus& bus, const char* channel, ChannelCounts& counts, Node* node,
+                               void (Node::*handler)(const Record&, const std::string&)) {
+  return bus.subscribe<Record>(channel, counts, [node, handler](const Record& r, const std::string& ch) {
+    (node->*handler)(r, ch);
+  });
 }
 
 }  // namespace
 
-// --- Shared ------------------------------------------------------------------------------
-
-long NodeCounts::dropped() const {
-  long n = 0;
-  for (const auto* m : {&malformed, &invalid, &stale})
-    for (const auto& [k, v] : *m) n += v;
-  return n;
-}
-
-nlohmann::ordered_json NodeCounts::to_json() const {
-  nlohmann::ordered_json j;
-  j["received"] = received;
-  j["malformed"] = malformed;
-  j["invalid"] = invalid;
-  j["stale"] = stale;
-  j["dropped"] = dropped();
-  j["published"] = published;
-  return j;
-}
-
-bool handle_one(lcm::LCM& lcm, WallClock::time_point deadline) {
-  const auto now = WallClock::now();
-  if (!wait_readable(lcm.getFileno(), deadline > now ? deadline - now : WallClock::duration(0))) {
-    return false;
-  }
-  handle_or_throw(lcm);
-  return true;
-}
-
-int handle_pending(lcm::LCM& lcm) {
-  int n = 0;
-  while (wait_readable(lcm.getFileno(), WallClock::duration(0))) {
-    handle_or_throw(lcm);
-    ++n;
-  }
-  return n;
-}
-
 // --- Simulator ---------------------------------------------------------------------------
 
-SimNode::SimNode(lcm::LCM& lcm, const LoadedConfig& config, const SimNodeOptions& options)
-    : lcm_(lcm), config_(config), options_(options) {
+SimNode::SimNode(LcmBus& bus, const LoadedConfig& config, const SimNodeOptions& options)
+    : bus_(bus), config_(config), options_(options) {
   const Config& cfg = config_.config;
-  Simulator drawn(cfg.sim, options.seed);
-  if (options.relative_yaw) {
-    Pose pi = drawn.pose_i(), pj = drawn.pose_j();
-    pi.yaw = 0.0;
-    pj.yaw = *options.relative_yaw;
-    sim_ = std::make_unique<Simulator>(cfg.sim, pi, pj, options.seed);
-  } else {
-    sim_ = std::make_unique<Simulator>(drawn);
-  }
+  sim_ = std::make_unique<Simulator>(trial_simulator(cfg.sim, options.seed, options.relative_yaw));
   if (options.duration) total_steps_ = std::llround(*options.duration / cfg.trial.dt);
   if (!(options.speed > 0.0)) throw std::invalid_argument("sim node: speed must be > 0");
-  subscriptions_.push_back(subscribe_raw<&SimNode::on_command>(lcm_, channel::kVelocityCommand, this));
+  subscriptions_.push_back(
+      subscribe(bus_, channel::kVelocityCommand, counts_, this, &SimNode::on_command));
 }
 
-// The LCM handle outlives the node: its handlers must not point at a destroyed node.
-SimNode::~SimNode() {
-  for (lcm::Subscription* sub : subscriptions_) lcm_.unsubscribe(sub);
-}
+// The bus outlives the node: its handlers must not point at a destroyed node.
+SimNode::~SimNode() { subscriptions_.clear(); }
 
-template <class Msg>
-void SimNode::publish(const char* channel, const Msg& msg) {
-  lcm_.publish(channel, &msg);
-  ++counts_.published[channel];
+template <class Record>
+void SimNode::publish(const Record& r) {
+  bus_.publish(r);
+  ++counts_.published[channel::of(r)];
 }
 
 std::int64_t SimNode::steps_done() const { return sim_->step_index(); }
 std::int64_t SimNode::utime() const { return step_utime(sim_->step_index(), config_.config.trial.dt); }
 bool SimNode::finished() const { return total_steps_ >= 0 && steps_done() >= total_steps_; }
 
-void SimNode::on_command(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
-  velocity_command_t m;
-  if (!receive(rbuf, channel, counts_, m)) return;
+void SimNode::on_command(const CommandRecord& m, const std::string& channel) {
   if (held_utime_ >= 0 && m.utime < held_utime_ && held_utime_ - m.utime <= kClockResetUs) {
     ++counts_.stale[channel];  // overtaken by a newer command
     return;
   }
-  held_ = command_input(m);
+  held_ = m.u;
   held_utime_ = m.utime;
   ++counts_.received[channel];
 }
@@ -172,19 +76,11 @@ void SimNode::on_command(const lcm::ReceiveBuffer* rbuf, const std::string& chan
 void SimNode::start() {
   if (started_) return;
   started_ = true;
-  trial_meta_t meta{};
-  meta.utime = 0;
-  meta.controller = options_.meta_controller;
-  meta.seed = static_cast<std::int64_t>(options_.seed);
-  meta.trial = -1;
-  meta.scenario = config_.config.task.scenario;
-  meta.obsloc_version = obsloc_version();
-  meta.config_yaml = config_.yaml;
-  publish(channel::kTrialMeta, meta);
+  publish(run_meta(options_.meta_controller, options_.seed, -1, config_));
   const std::int64_t u = utime();
-  publish(channel::kOdometryI, odometry_message(u, 0, 0.0, 0.0, 0.0, sim_->pose_i().height));
-  publish(channel::kOdometryJ, odometry_message(u, 1, 0.0, 0.0, 0.0, sim_->pose_j().height));
-  publish(channel::kGroundTruth, truth_message(u, *sim_));
+  publish(OdometryRecord{u, 0, 0.0, 0.0, 0.0, sim_->pose_i().height});
+  publish(OdometryRecord{u, 1, 0.0, 0.0, 0.0, sim_->pose_j().height});
+  publish(truth_record(u, *sim_));
 }
 
 void SimNode::step() {
@@ -192,10 +88,10 @@ void SimNode::step() {
   if (!command_current()) ++steps_with_old_command_;
   const Measurements m = sim_->step(held_);
   const std::int64_t u = utime();
-  publish(channel::kOdometryI, odometry_message(u, 0, m));
-  publish(channel::kOdometryJ, odometry_message(u, 1, m));
-  if (m.has_range) publish(channel::kRange, range_message(u, m.range));
-  publish(channel::kGroundTruth, truth_message(u, *sim_));
+  publish(odometry_record(u, 0, m));
+  publish(odometry_record(u, 1, m));
+  if (m.has_range) publish(RangeRecord{u, 0, 1, m.range});
+  publish(truth_record(u, *sim_));
 }
 
 void SimNode::run(const StopFlag& stop) {
@@ -205,11 +101,11 @@ void SimNode::run(const StopFlag& stop) {
   const auto slack = std::max(tick, wall(0.02));
   auto next = wall0 + tick;
   while (!stop() && !finished()) {
-    while (!stop() && handle_one(lcm_, next)) {
+    while (!stop() && bus_.handle_one(next)) {
     }
     if (options_.lockstep && !command_current()) {
       const auto limit = WallClock::now() + wall(options_.lockstep_timeout_s);
-      while (!stop() && !command_current() && WallClock::now() < limit) handle_one(lcm_, limit);
+      while (!stop() && !command_current() && WallClock::now() < limit) bus_.handle_one(limit);
       if (!command_current()) ++lockstep_timeouts_;
     }
     if (stop()) break;
@@ -243,24 +139,23 @@ nlohmann::ordered_json SimNode::report() const {
 
 // --- Estimator ---------------------------------------------------------------------------
 
-EstimatorNode::EstimatorNode(lcm::LCM& lcm, const Config& config,
+EstimatorNode::EstimatorNode(LcmBus& bus, const Config& config,
                              const EstimatorNodeOptions& options)
-    : lcm_(lcm), config_(config), options_(options) {
+    : bus_(bus), config_(config), options_(options) {
   if (config.estimator.fusion_lag > 0.0 && options_.log) {
     options_.log(fmt::format("estimator: estimator.fusion_lag = {} s is not applied live: messages "
                              "carry their arrival times, so they are fused on arrival",
                              config.estimator.fusion_lag));
   }
   reset();
-  subscriptions_.push_back(subscribe_raw<&EstimatorNode::on_odometry>(lcm_, channel::kOdometryI, this));
-  subscriptions_.push_back(subscribe_raw<&EstimatorNode::on_odometry>(lcm_, channel::kOdometryJ, this));
-  subscriptions_.push_back(subscribe_raw<&EstimatorNode::on_range>(lcm_, channel::kRange, this));
+  for (const char* ch : {channel::kOdometryI, channel::kOdometryJ}) {
+    subscriptions_.push_back(subscribe(bus_, ch, counts_, this, &EstimatorNode::on_odometry));
+  }
+  subscriptions_.push_back(subscribe(bus_, channel::kRange, counts_, this, &EstimatorNode::on_range));
 }
 
-// The LCM handle outlives the node: its handlers must not point at a destroyed node.
-EstimatorNode::~EstimatorNode() {
-  for (lcm::Subscription* sub : subscriptions_) lcm_.unsubscribe(sub);
-}
+// The bus outlives the node: its handlers must not point at a destroyed node.
+EstimatorNode::~EstimatorNode() { subscriptions_.clear(); }
 
 void EstimatorNode::reset() {
   runner_ = std::make_unique<EstimatorRunner>(config_.estimator, config_.ekf, config_.trial.dt,
@@ -305,9 +200,7 @@ void EstimatorNode::open(std::int64_t t) {
   opened_ = WallClock::now();
 }
 
-void EstimatorNode::on_odometry(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
-  odometry_t m;
-  if (!receive(rbuf, channel, counts_, m)) return;
+void EstimatorNode::on_odometry(const OdometryRecord& m, const std::string& channel) {
   const int robot = channel == channel::kOdometryI ? 0 : 1;
   if (m.robot != robot) {
     ++counts_.invalid[channel];  // robot field does not match the channel
@@ -330,9 +223,7 @@ void EstimatorNode::on_odometry(const lcm::ReceiveBuffer* rbuf, const std::strin
   try_close();
 }
 
-void EstimatorNode::on_range(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
-  range_t m;
-  if (!receive(rbuf, channel, counts_, m)) return;
+void EstimatorNode::on_range(const RangeRecord& m, const std::string& channel) {
   if (!admit(m.utime, channel)) return;
   if (pending_ && m.utime > *pending_) close();
   if (!pending_) open(m.utime);
@@ -374,8 +265,7 @@ void EstimatorNode::close() {
   pending_.reset();
   pending_range_.reset();
   runner_->advance(t, u, dh, range);
-  const relative_estimate_t est = estimate_message(*runner_);
-  lcm_.publish(channel::kRelativeEstimate, &est);
+  bus_.publish(estimate_record(*runner_));
   ++counts_.published[channel::kRelativeEstimate];
   ++estimates_;
   if (options_.log) {
@@ -396,7 +286,7 @@ void EstimatorNode::run(const StopFlag& stop) {
     const auto now = WallClock::now();
     // Everything already queued first: a range that is in the queue must not miss its step
     // because this process was scheduled out past the wait.
-    if (handle_one(lcm_, std::min(deadline(), now + wall(0.1)))) handle_pending(lcm_);
+    if (bus_.handle_one(std::min(deadline(), now + wall(0.1)))) bus_.handle_pending();
     poll(WallClock::now());
   }
 }
@@ -422,35 +312,33 @@ nlohmann::ordered_json EstimatorNode::report() const {
 
 // --- Controller --------------------------------------------------------------------------
 
-ControllerNode::ControllerNode(lcm::LCM& lcm, const LoadedConfig& config,
+ControllerNode::ControllerNode(LcmBus& bus, const LoadedConfig& config,
                                const ControllerNodeOptions& options)
-    : lcm_(lcm),
+    : bus_(bus),
       config_(config),
       options_(options),
       controller_(make_controller(options.controller, config.config, options.seed)),
       config_task_(config.config.task) {
-  subscriptions_.push_back(subscribe_raw<&ControllerNode::on_estimate>(lcm_, channel::kRelativeEstimate, this));
+  subscriptions_.push_back(
+      subscribe(bus_, channel::kRelativeEstimate, counts_, this, &ControllerNode::on_estimate));
   // With a task of its own the node publishes FORMATION_REFERENCE itself (and would hear
   // its own messages); without one, an external task layer may send references.
   if (!config_task_.active()) {
-    subscriptions_.push_back(subscribe_raw<&ControllerNode::on_reference>(lcm_, channel::kFormationReference, this));
+    subscriptions_.push_back(
+        subscribe(bus_, channel::kFormationReference, counts_, this, &ControllerNode::on_reference));
   }
 }
 
-// The LCM handle outlives the node: its handlers must not point at a destroyed node.
-ControllerNode::~ControllerNode() {
-  for (lcm::Subscription* sub : subscriptions_) lcm_.unsubscribe(sub);
+// The bus outlives the node: its handlers must not point at a destroyed node.
+ControllerNode::~ControllerNode() { subscriptions_.clear(); }
+
+template <class Record>
+void ControllerNode::publish(const Record& r) {
+  bus_.publish(r);
+  ++counts_.published[channel::of(r)];
 }
 
-template <class Msg>
-void ControllerNode::publish(const char* channel, const Msg& msg) {
-  lcm_.publish(channel, &msg);
-  ++counts_.published[channel];
-}
-
-void ControllerNode::on_estimate(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
-  relative_estimate_t m;
-  if (!receive(rbuf, channel, counts_, m)) return;
+void ControllerNode::on_estimate(const EstimateRecord& m, const std::string& channel) {
   std::optional<std::int64_t> newest = queued_ ? std::optional<std::int64_t>(queued_->utime) : last_utime_;
   if (newest && m.utime <= *newest) {
     if (*newest - m.utime > kClockResetUs) {
@@ -474,9 +362,7 @@ void ControllerNode::on_estimate(const lcm::ReceiveBuffer* rbuf, const std::stri
   last_estimate_wall_ = WallClock::now();
 }
 
-void ControllerNode::on_reference(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
-  formation_reference_t m;
-  if (!receive(rbuf, channel, counts_, m)) return;
+void ControllerNode::on_reference(const ReferenceRecord& m, const std::string& channel) {
   ++counts_.received[channel];
   if (m.weight <= 0.0) {
     external_task_.reset();
@@ -484,13 +370,13 @@ void ControllerNode::on_reference(const lcm::ReceiveBuffer* rbuf, const std::str
   }
   TaskParams p = config_.config.task;
   p.scenario = "formation";
-  p.formation = Eigen::Vector2d(m.x, m.y);
+  p.formation = m.p;
   p.w_C = m.weight;
   p.circle_start = std::numeric_limits<double>::infinity();  // hold this reference
   external_task_.emplace(p);
 }
 
-void ControllerNode::answer(const relative_estimate_t& e, WallClock::time_point now) {
+void ControllerNode::answer(const EstimateRecord& e, WallClock::time_point now) {
   const double dt = config_.config.trial.dt;
   const std::int64_t k = std::llround(static_cast<double>(e.utime) / (dt * 1e6));
   const bool on_grid = step_utime(k, dt) == e.utime;
@@ -499,9 +385,8 @@ void ControllerNode::answer(const relative_estimate_t& e, WallClock::time_point 
                      : external_task_      ? &*external_task_
                                            : nullptr;
   ControllerInput in;
-  in.estimate = State(e.x, e.y, e.psi);
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) in.covariance(r, c) = e.covariance[r][c];
+  in.estimate = e.x;
+  in.covariance = e.P;
   in.task = task;
   // The random baseline keys its schedule on the step index: give it the steps it missed
   // (cheap), so that a dropped estimate does not skip a velocity change.
@@ -517,11 +402,9 @@ void ControllerNode::answer(const relative_estimate_t& e, WallClock::time_point 
   in.step = k;
   in.t = t;
   const Input u = controller_->command(in, status_);
-  publish(channel::kVelocityCommand, command_message(e.utime, u));
-  publish(channel::kControllerStatus, status_message(e.utime, controller_->name(), status_));
-  if (config_task_.active()) {
-    publish(channel::kFormationReference, reference_message(e.utime, config_task_, t));
-  }
+  publish(CommandRecord{e.utime, u});
+  publish(StatusRecord{e.utime, controller_->name(), status_});
+  if (config_task_.active()) publish(reference_record(e.utime, config_task_, t));
   solve_ms_max_ = std::max(solve_ms_max_, status_.solve_ms);
   ++answered_;
   last_utime_ = e.utime;
@@ -537,18 +420,18 @@ void ControllerNode::answer(const relative_estimate_t& e, WallClock::time_point 
 
 void ControllerNode::publish_zero() {
   const std::int64_t u = last_utime_.value_or(0);
-  publish(channel::kVelocityCommand, command_message(u, Input::Zero()));
+  publish(CommandRecord{u, Input::Zero()});
   ControllerStatus s;
   s.termination = "FAILSAFE_NO_ESTIMATE";
   s.fallback = true;
   s.solver_failures = status_.solver_failures;
-  publish(channel::kControllerStatus, status_message(u, controller_->name(), s));
+  publish(StatusRecord{u, controller_->name(), s});
   ++failsafe_commands_;
 }
 
 void ControllerNode::poll(WallClock::time_point now) {
   if (queued_) {
-    const relative_estimate_t e = *queued_;
+    const EstimateRecord e = *queued_;
     queued_.reset();
     if (options_.duration && seconds_of(e.utime) >= *options_.duration - 1e-9) {
       finished_ = true;  // the end of the run: the estimate at the final time is not answered
@@ -582,7 +465,7 @@ void ControllerNode::run(const StopFlag& stop) {
     else if (last_estimate_wall_)
       deadline = std::min(deadline, *last_estimate_wall_ + wall(options_.estimate_timeout_s) +
                                         wall(1e-4));
-    if (handle_one(lcm_, deadline)) handle_pending(lcm_);  // answer only the newest estimate
+    if (bus_.handle_one(deadline)) bus_.handle_pending();  // answer only the newest estimate
     poll(WallClock::now());
   }
 }

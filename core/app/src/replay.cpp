@@ -6,12 +6,14 @@
 #include <cmath>
 #include <map>
 
-#include "obsloc/model/angles.hpp"
 #include "obsloc/app/controller_factory.hpp"
-#include "obsloc/estimation/estimator_runner.hpp"
-#include "obsloc/io/message_sink.hpp"
-#include "obsloc/io/messages.hpp"
+#include "obsloc/app/run_meta.hpp"
+#include "obsloc/app/trial_tally.hpp"
 #include "obsloc/control/task.hpp"
+#include "obsloc/estimation/estimator_runner.hpp"
+#include "obsloc/io/channels.hpp"
+#include "obsloc/io/message_sink.hpp"
+#include "obsloc/io/records.hpp"
 
 namespace obsloc {
 namespace {
@@ -80,7 +82,7 @@ LoadedConfig replay_config(const FlightLog& log, const std::optional<std::string
 }
 
 std::optional<TrialResult> evaluate_estimates(const FlightLog& log,
-                                              const std::vector<relative_estimate_t>& estimates,
+                                              const std::vector<EstimateRecord>& estimates,
                                               const Config& cfg) {
   if (log.samples.empty()) return std::nullopt;
   const std::int64_t utime0 = log.samples.front().utime;
@@ -94,65 +96,31 @@ std::optional<TrialResult> evaluate_estimates(const FlightLog& log,
   if (used.empty()) return std::nullopt;
   const Clock clock(used, utime0, cfg.trial.dt);
 
+  TrialTally tally(cfg);
+  for (const auto& e : estimates) {
+    const auto it = truth.find(e.utime);
+    if (it != truth.end()) tally.estimate(clock.time(e.utime), e.x, it->second->relative);
+  }
+  for (const auto& c : log.commands) tally.command(c.u);
+  for (const auto& s : log.statuses) tally.status(s.controller, s.status);
+  if (!log.references.empty()) {
+    std::vector<std::int64_t> ref_utimes;
+    for (const auto& ref : log.references) ref_utimes.push_back(ref.utime);
+    const Clock ref_clock(ref_utimes, utime0, cfg.trial.dt);
+    for (const auto& ref : log.references) {
+      const auto it = truth.find(ref.utime);
+      if (it != truth.end()) {
+        tally.tracking(ref_clock.time(ref.utime), it->second->relative.head<2>(), ref.p);
+      }
+    }
+  }
+
   TrialResult r;
   r.controller = log.meta ? log.meta->controller
                           : (!log.statuses.empty() ? log.statuses.front().controller : "replay");
   r.seed = log.meta ? static_cast<std::uint64_t>(log.meta->seed) : 0;
   r.trial_index = log.meta ? log.meta->trial : -1;
-
-  std::vector<double> times;
-  std::vector<Eigen::Vector3d> errors;
-  bool first = true;
-  for (const auto& e : estimates) {
-    const auto it = truth.find(e.utime);
-    if (it == truth.end()) continue;
-    const State& t = it->second->relative;
-    Eigen::Vector3d err(e.x - t[0], e.y - t[1], e.psi - t[2]);
-    err[2] = wrap_angle(err[2]);
-    times.push_back(clock.time(e.utime));
-    errors.push_back(err);
-    const double d = t.head<2>().norm();
-    r.min_distance = first ? d : std::min(r.min_distance, d);
-    first = false;
-  }
-  r.metrics = compute_metrics(times, errors, cfg.metrics);
-
-  for (const auto& c : log.commands) {
-    r.max_abs_input = std::max({r.max_abs_input, std::abs(c.vi[0]), std::abs(c.vi[1]),
-                                std::abs(c.vj[0]), std::abs(c.vj[1])});
-  }
-  std::vector<double> solve_ms;
-  double iterations = 0.0;
-  for (const auto& s : log.statuses) {
-    if (s.controller == "nmpc") solve_ms.push_back(s.solve_ms);
-    iterations += s.iterations;
-    r.solver_failures = std::max(r.solver_failures, static_cast<int>(s.solver_failures));
-    r.max_violation_dynamics = std::max(r.max_violation_dynamics, s.max_violation_dynamics);
-    r.max_violation_d_safe = std::max(r.max_violation_d_safe, s.max_violation_d_safe);
-    r.max_violation_position = std::max(r.max_violation_position, s.max_violation_position);
-  }
-  if (!log.statuses.empty()) iterations /= static_cast<double>(log.statuses.size());
-  r.iterations_mean = iterations;
-  if (!solve_ms.empty()) {
-    r.solve_ms = SolveStats{percentile(solve_ms, 0.5), percentile(solve_ms, 0.99),
-                            *std::max_element(solve_ms.begin(), solve_ms.end())};
-  }
-  if (!log.references.empty()) {
-    std::vector<std::int64_t> ref_utimes;
-    for (const auto& ref : log.references) ref_utimes.push_back(ref.utime);
-    const Clock ref_clock(ref_utimes, utime0, cfg.trial.dt);
-    double sq[2] = {0.0, 0.0};
-    int n[2] = {0, 0};
-    for (const auto& ref : log.references) {
-      const auto it = truth.find(ref.utime);
-      if (it == truth.end()) continue;
-      const int phase = ref_clock.time(ref.utime) < cfg.task.circle_start ? 0 : 1;
-      sq[phase] += (it->second->relative.head<2>() - Eigen::Vector2d(ref.x, ref.y)).squaredNorm();
-      ++n[phase];
-    }
-    if (n[0] > 0) r.tracking_rmse_before = std::sqrt(sq[0] / n[0]);
-    if (n[1] > 0) r.tracking_rmse_after = std::sqrt(sq[1] / n[1]);
-  }
+  tally.fill(r);
   return r;
 }
 
@@ -169,15 +137,9 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
   std::unique_ptr<Controller> whatif;
   if (!options.whatif_controller.empty()) whatif = make_controller(options.whatif_controller, cfg, seed);
 
-  trial_meta_t meta{};
-  meta.utime = log.samples.empty() ? 0 : log.samples.front().utime;
-  meta.controller = log.meta ? log.meta->controller : "replay";
-  meta.seed = static_cast<std::int64_t>(seed);
-  meta.trial = log.meta ? log.meta->trial : -1;
-  meta.scenario = cfg.task.scenario;
-  meta.obsloc_version = obsloc_version();
-  meta.config_yaml = loaded.yaml;
-  sink.emit(channel::kTrialMeta, meta.utime, meta);
+  sink.write(run_meta(log.meta ? log.meta->controller : "replay", seed,
+                      log.meta ? log.meta->trial : -1, loaded,
+                      log.samples.empty() ? 0 : log.samples.front().utime));
 
   const std::int64_t utime0 = log.samples.empty() ? 0 : log.samples.front().utime;
   const Clock clock(sample_utimes(log), utime0, cfg.trial.dt);
@@ -192,16 +154,13 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
 
   auto flush_recorded = [&](std::int64_t upto) {
     while (next_cmd < log.commands.size() && log.commands[next_cmd].utime <= upto) {
-      const auto& m = log.commands[next_cmd++];
-      sink.emit(channel::kVelocityCommand, m.utime, m);
+      sink.write(log.commands[next_cmd++]);
     }
     while (next_status < log.statuses.size() && log.statuses[next_status].utime <= upto) {
-      const auto& m = log.statuses[next_status++];
-      sink.emit(channel::kControllerStatus, m.utime, m);
+      sink.write(log.statuses[next_status++]);
     }
     while (next_ref < log.references.size() && log.references[next_ref].utime <= upto) {
-      const auto& m = log.references[next_ref++];
-      sink.emit(channel::kFormationReference, m.utime, m);
+      sink.write(log.references[next_ref++]);
     }
   };
 
@@ -217,26 +176,18 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
           ++held_count[r][f];  // missing after the first sample: the last value held
         }
       }
-      if (o.any()) {
-        const odometry_t msg =
-            odometry_message(s.utime, r, held[r][0], held[r][1], held[r][2], held[r][3]);
-        sink.emit(r == 0 ? channel::kOdometryI : channel::kOdometryJ, s.utime, msg);
-      }
+      if (o.any()) sink.write(OdometryRecord{s.utime, r, held[r][0], held[r][1], held[r][2], held[r][3]});
     }
     Input u;
     u << held[0][0], held[0][1], held[0][2], held[1][0], held[1][1], held[1][2];
     const double dh = held[1][3] - held[0][3];
-    if (s.range) sink.emit(channel::kRange, s.utime, range_message(s.utime, *s.range));
+    if (s.range) sink.write(RangeRecord{s.utime, 0, 1, *s.range});
     runner.advance(s.utime, u, dh, s.range);
-    if (s.truth && s.truth->has_poses) {
-      ground_truth_t gt = truth_message(s.utime, s.truth->pose_i, s.truth->pose_j);
-      gt.x = s.truth->relative[0];  // as recorded (an LCM log's own values)
-      gt.y = s.truth->relative[1];
-      gt.psi = s.truth->relative[2];
-      sink.emit(channel::kGroundTruth, s.utime, gt);
+    if (s.truth && s.truth->has_poses) {  // the relative truth as recorded
+      sink.write(TruthRecord{s.utime, s.truth->relative, s.truth->pose_i, s.truth->pose_j});
     }
-    const relative_estimate_t est = estimate_message(runner);
-    sink.emit(channel::kRelativeEstimate, s.utime, est);
+    const EstimateRecord est = estimate_record(runner);
+    sink.write(est);
     out.estimates.push_back(est);
     flush_recorded(s.utime);
     if (whatif) {
@@ -247,9 +198,9 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
       in.covariance = runner.covariance();
       in.task = task.active() ? &task : nullptr;
       const Input cmd = whatif->command(in, whatif_status);
-      sink.emit(channel::kWhatIfVelocityCommand, s.utime, command_message(s.utime, cmd));
-      sink.emit(channel::kWhatIfControllerStatus, s.utime,
-                status_message(s.utime, whatif->name(), whatif_status));
+      sink.write(CommandRecord{s.utime, cmd}, channel::kWhatIfVelocityCommand);
+      sink.write(StatusRecord{s.utime, whatif->name(), whatif_status},
+                 channel::kWhatIfControllerStatus);
       if (whatif->name() == "nmpc") whatif_solve.ms.push_back(whatif_status.solve_ms);
       ++whatif_commands;
     }

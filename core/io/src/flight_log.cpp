@@ -15,7 +15,8 @@
 
 #include "obsloc/estimation/estimator.hpp"
 #include "obsloc/io/event_log.hpp"
-#include "obsloc/io/messages.hpp"
+#include "lcm_messages.hpp"
+#include "obsloc/io/channels.hpp"
 
 namespace obsloc {
 namespace {
@@ -170,13 +171,10 @@ FlightLog read_lcm_flight_log(const std::string& path) {
         warn(event_msg("does not decode as " + std::string(std::decay_t<decltype(m)>::getTypeName())));
         return false;
       }
-      if constexpr (!std::is_same_v<std::decay_t<decltype(m)>, trial_meta_t> &&
-                    !std::is_same_v<std::decay_t<decltype(m)>, controller_status_t>) {
-        if (const std::string why = invalid_reason(m); !why.empty()) {
-          ++st.invalid[ch];
-          warn(event_msg(why));
-          return false;
-        }
+      if (const std::string why = invalid_reason(m); !why.empty()) {
+        ++st.invalid[ch];
+        warn(event_msg(why));
+        return false;
       }
       return true;
     };
@@ -215,19 +213,19 @@ FlightLog read_lcm_flight_log(const std::string& path) {
     } else if (ch == channel::kTrialMeta) {
       trial_meta_t m;
       if (!take(m)) continue;
-      if (!log.meta) log.meta = m;
+      if (!log.meta) log.meta = to_record(m);
     } else if (ch == channel::kVelocityCommand) {
       velocity_command_t m;
-      if (take(m)) log.commands.push_back(m);
+      if (take(m)) log.commands.push_back(to_record(m));
     } else if (ch == channel::kControllerStatus) {
       controller_status_t m;
-      if (take(m)) log.statuses.push_back(m);
+      if (take(m)) log.statuses.push_back(to_record(m));
     } else if (ch == channel::kFormationReference) {
       formation_reference_t m;
-      if (take(m)) log.references.push_back(m);
+      if (take(m)) log.references.push_back(to_record(m));
     } else if (ch == channel::kRelativeEstimate) {
       relative_estimate_t m;
-      if (take(m)) log.estimates.push_back(m);
+      if (take(m)) log.estimates.push_back(to_record(m));
     } else {
       ++st.other_channels[ch];
     }

@@ -9,6 +9,9 @@
 #include <fmt/format.h>
 #include <lcm/lcm-cpp.hpp>
 
+#include "lcm_messages.hpp"
+#include "obsloc/io/channels.hpp"
+
 namespace obsloc {
 
 MessageSink::MessageSink(const std::string& log_path, const std::string& lcm_url)
@@ -27,8 +30,26 @@ MessageSink::MessageSink(const std::string& log_path, const std::string& lcm_url
 
 MessageSink::~MessageSink() = default;
 
-void MessageSink::write(const std::string& channel, std::int64_t utime,
-                        const std::vector<std::uint8_t>& data) {
+template <class Record>
+void MessageSink::write(const Record& record, const char* channel) {
+  const auto msg = to_message(record);
+  const int size = msg.getEncodedSize();
+  buffer_.resize(static_cast<std::size_t>(size));
+  msg.encode(buffer_.data(), 0, size);
+  write_bytes(channel != nullptr ? channel : channel::of(record), record.utime);
+}
+
+template void MessageSink::write(const RunMeta&, const char*);
+template void MessageSink::write(const OdometryRecord&, const char*);
+template void MessageSink::write(const RangeRecord&, const char*);
+template void MessageSink::write(const TruthRecord&, const char*);
+template void MessageSink::write(const EstimateRecord&, const char*);
+template void MessageSink::write(const CommandRecord&, const char*);
+template void MessageSink::write(const StatusRecord&, const char*);
+template void MessageSink::write(const ReferenceRecord&, const char*);
+
+void MessageSink::write_bytes(const std::string& channel, std::int64_t utime) {
+  const std::vector<std::uint8_t>& data = buffer_;
   if (log_) {
     lcm::LogEvent event;
     event.eventnum = event_number_++;

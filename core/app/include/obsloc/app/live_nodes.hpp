@@ -1,6 +1,6 @@
 // The live system: simulator, estimator and controller as separate nodes that talk only
-// through LCM messages (docs/live.md). Each node owns nothing but its lcm::LCM handle and
-// its own state, so the same classes run as separate processes on a UDP multicast bus
+// through LCM messages (docs/live.md). Each node owns nothing but its subscriptions on an
+// io LcmBus and its own state, so the same classes run as separate processes on a UDP multicast bus
 // (`obsloc node ...`) or together on one in-process `memq://` bus (tests).
 //
 // Clock: the simulator steps on its own clock (trial.dt of simulated time per tick, paced at
@@ -12,7 +12,7 @@
 // current step before stepping, which makes a live run reproduce the in-process trial.
 //
 // Bad input never stops a node: a message that does not decode, or decodes to non-finite
-// or out-of-range values, is dropped and counted; so is one older than what the node already
+// or out-of-range values, is dropped and counted by the bus; so is one older than what the node already
 // has (stale). A message more than 1 s of message time older than the newest one means the
 // publisher's clock restarted (a new simulation): the node then starts afresh and counts it.
 #pragma once
@@ -28,45 +28,21 @@
 
 #include <nlohmann/json.hpp>
 
-#include "obsloc/io/config.hpp"
 #include "obsloc/control/controller.hpp"
-#include "obsloc/estimation/estimator_runner.hpp"
-#include "obsloc/sim/simulator.hpp"
 #include "obsloc/control/task.hpp"
-
-#include "obsloc/relative_estimate_t.hpp"
-
-namespace lcm {
-class Subscription;
-class LCM;
-class ReceiveBuffer;
-}  // namespace lcm
+#include "obsloc/estimation/estimator_runner.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/io/lcm_bus.hpp"
+#include "obsloc/io/records.hpp"
+#include "obsloc/sim/simulator.hpp"
 
 namespace obsloc {
 
-using WallClock = std::chrono::steady_clock;
 using StopFlag = std::function<bool()>;
 using LogLine = std::function<void(const std::string&)>;
 
 // A message this much older (message time) than the newest means a restarted clock.
 inline constexpr std::int64_t kClockResetUs = 1'000'000;
-
-// What a node received and dropped, per channel.
-struct NodeCounts {
-  std::map<std::string, long> received;   // decoded, valid, used
-  std::map<std::string, long> malformed;  // did not decode (or the decoder threw)
-  std::map<std::string, long> invalid;    // decoded to non-finite / out-of-range values
-  std::map<std::string, long> stale;      // older than what the node already had
-  std::map<std::string, long> published;
-  long dropped() const;
-  nlohmann::ordered_json to_json() const;
-};
-
-// Waits for one message until `deadline` and handles it; false if none came in time.
-// Throws std::runtime_error when LCM reports an error.
-bool handle_one(lcm::LCM& lcm, WallClock::time_point deadline);
-// Handles every message already waiting; returns how many.
-int handle_pending(lcm::LCM& lcm);
 
 // --- Simulator ---------------------------------------------------------------------------
 
@@ -88,7 +64,7 @@ struct SimNodeOptions {
 // is held.
 class SimNode {
  public:
-  SimNode(lcm::LCM& lcm, const LoadedConfig& config, const SimNodeOptions& options);
+  SimNode(LcmBus& bus, const LoadedConfig& config, const SimNodeOptions& options);
   ~SimNode();
   SimNode(const SimNode&) = delete;
   SimNode& operator=(const SimNode&) = delete;
@@ -104,16 +80,16 @@ class SimNode {
   bool command_current() const { return held_utime_ == utime(); }
   const Input& held_command() const { return held_; }
   const Simulator& simulator() const { return *sim_; }
-  const NodeCounts& counts() const { return counts_; }
+  const ChannelCounts& counts() const { return counts_; }
   nlohmann::ordered_json report() const;
 
  private:
-  void on_command(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
-  template <class Msg>
-  void publish(const char* channel, const Msg& msg);
+  void on_command(const CommandRecord& m, const std::string& channel);
+  template <class Record>
+  void publish(const Record& r);
 
-  lcm::LCM& lcm_;
-  std::vector<lcm::Subscription*> subscriptions_;  // undone by the destructor
+  LcmBus& bus_;
+  std::vector<LcmBus::Subscription> subscriptions_;
   LoadedConfig config_;
   SimNodeOptions options_;
   std::unique_ptr<Simulator> sim_;
@@ -121,7 +97,7 @@ class SimNode {
   Input held_ = Input::Zero();
   std::int64_t held_utime_ = -1;
   bool started_ = false;
-  NodeCounts counts_;
+  ChannelCounts counts_;
   long steps_with_old_command_ = 0;
   long lockstep_timeouts_ = 0;
   long resyncs_ = 0;
@@ -145,7 +121,7 @@ struct EstimatorNodeOptions {
 // the estimate, counted, and an outage line after range_stale_s).
 class EstimatorNode {
  public:
-  EstimatorNode(lcm::LCM& lcm, const Config& config, const EstimatorNodeOptions& options);
+  EstimatorNode(LcmBus& bus, const Config& config, const EstimatorNodeOptions& options);
   ~EstimatorNode();
   EstimatorNode(const EstimatorNode&) = delete;
   EstimatorNode& operator=(const EstimatorNode&) = delete;
@@ -155,12 +131,12 @@ class EstimatorNode {
   void run(const StopFlag& stop);
   bool finished() const { return finished_; }
   const EstimatorRunner& runner() const { return *runner_; }
-  const NodeCounts& counts() const { return counts_; }
+  const ChannelCounts& counts() const { return counts_; }
   nlohmann::ordered_json report() const;
 
  private:
-  void on_odometry(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
-  void on_range(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void on_odometry(const OdometryRecord& m, const std::string& channel);
+  void on_range(const RangeRecord& m, const std::string& channel);
   // Handles a message for time t: false if it is stale (counted) and must be dropped.
   bool admit(std::int64_t t, const std::string& channel);
   void open(std::int64_t t);
@@ -169,8 +145,8 @@ class EstimatorNode {
   void reset();
   WallClock::time_point deadline() const;
 
-  lcm::LCM& lcm_;
-  std::vector<lcm::Subscription*> subscriptions_;  // undone by the destructor
+  LcmBus& bus_;
+  std::vector<LcmBus::Subscription> subscriptions_;
   Config config_;
   EstimatorNodeOptions options_;
   std::unique_ptr<EstimatorRunner> runner_;
@@ -181,7 +157,7 @@ class EstimatorNode {
   WallClock::time_point opened_;   // the step's first message
   WallClock::time_point both_in_;  // both odometries in
   bool finished_ = false;
-  NodeCounts counts_;
+  ChannelCounts counts_;
   long held_odometry_[2] = {0, 0};
   long closed_by_wait_ = 0;
   long clock_resets_ = 0;
@@ -208,7 +184,7 @@ struct ControllerNodeOptions {
 // return.
 class ControllerNode {
  public:
-  ControllerNode(lcm::LCM& lcm, const LoadedConfig& config, const ControllerNodeOptions& options);
+  ControllerNode(LcmBus& bus, const LoadedConfig& config, const ControllerNodeOptions& options);
   ~ControllerNode();
   ControllerNode(const ControllerNode&) = delete;
   ControllerNode& operator=(const ControllerNode&) = delete;
@@ -218,25 +194,25 @@ class ControllerNode {
   void run(const StopFlag& stop);
   bool finished() const { return finished_; }
   bool failsafe_active() const { return failsafe_; }
-  const NodeCounts& counts() const { return counts_; }
+  const ChannelCounts& counts() const { return counts_; }
   nlohmann::ordered_json report() const;
 
  private:
-  void on_estimate(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
-  void on_reference(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
-  void answer(const relative_estimate_t& e, WallClock::time_point now);
+  void on_estimate(const EstimateRecord& m, const std::string& channel);
+  void on_reference(const ReferenceRecord& m, const std::string& channel);
+  void answer(const EstimateRecord& e, WallClock::time_point now);
   void publish_zero();
-  template <class Msg>
-  void publish(const char* channel, const Msg& msg);
+  template <class Record>
+  void publish(const Record& r);
 
-  lcm::LCM& lcm_;
-  std::vector<lcm::Subscription*> subscriptions_;  // undone by the destructor
+  LcmBus& bus_;
+  std::vector<LcmBus::Subscription> subscriptions_;
   LoadedConfig config_;
   ControllerNodeOptions options_;
   std::unique_ptr<Controller> controller_;
   Task config_task_;
   std::optional<Task> external_task_;
-  std::optional<relative_estimate_t> queued_;
+  std::optional<EstimateRecord> queued_;
   std::optional<std::int64_t> last_utime_;
   std::int64_t last_step_ = -1;
   std::optional<WallClock::time_point> last_estimate_wall_;
@@ -244,7 +220,7 @@ class ControllerNode {
   bool failsafe_ = false;
   bool finished_ = false;
   ControllerStatus status_;
-  NodeCounts counts_;
+  ChannelCounts counts_;
   long answered_ = 0;
   long superseded_ = 0;
   long caught_up_steps_ = 0;

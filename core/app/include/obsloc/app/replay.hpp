@@ -14,8 +14,7 @@
 #include "obsloc/io/config.hpp"
 #include "obsloc/io/flight_log.hpp"
 #include "obsloc/app/trial.hpp"
-
-#include "obsloc/relative_estimate_t.hpp"
+#include "obsloc/io/records.hpp"
 
 namespace obsloc {
 
@@ -27,7 +26,7 @@ struct ReplayOptions {
 };
 
 struct ReplayOutput {
-  std::vector<relative_estimate_t> estimates;  // one per sample, in time order
+  std::vector<EstimateRecord> estimates;       // one per sample, in time order
   std::optional<TrialResult> result;           // when the recording has ground truth
   nlohmann::ordered_json report;               // input, estimator and what-if statistics
 };
@@ -44,7 +43,7 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& config,
 // tracking) taken from the log's recorded CONTROLLER_STATUS, VELOCITY_COMMAND and
 // FORMATION_REFERENCE. nullopt when no estimate has truth at its time. wall_s is 0.
 std::optional<TrialResult> evaluate_estimates(const FlightLog& log,
-                                              const std::vector<relative_estimate_t>& estimates,
+                                              const std::vector<EstimateRecord>& estimates,
                                               const Config& config);
 
 // The configuration a recording was made with: `config_path` if given, else the log's

@@ -10,6 +10,7 @@
 
 #include "obsloc/io/config.hpp"
 #include "obsloc/sim/metrics.hpp"
+#include "obsloc/sim/simulator.hpp"
 
 namespace obsloc {
 
@@ -52,7 +53,9 @@ TrialResult run_trial(const LoadedConfig& config, const TrialSpec& spec);
 // The JSON object of `obsloc sim --json` (nulls for what does not apply).
 nlohmann::ordered_json to_json(const TrialResult& r);
 
-// obsloc's version and git revision.
-std::string obsloc_version();
+// The trial's simulator: drawn from `seed`; with relative_yaw, the paper's example start
+// (robot i's yaw 0, robot j's this, positions as drawn).
+Simulator trial_simulator(const SimParams& params, std::uint64_t seed,
+                          const std::optional<double>& relative_yaw);
 
 }  // namespace obsloc

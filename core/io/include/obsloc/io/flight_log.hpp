@@ -13,14 +13,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "obsloc/sim/simulator.hpp"
+#include "obsloc/io/records.hpp"
 #include "obsloc/model/types.hpp"
-
-#include "obsloc/controller_status_t.hpp"
-#include "obsloc/formation_reference_t.hpp"
-#include "obsloc/relative_estimate_t.hpp"
-#include "obsloc/trial_meta_t.hpp"
-#include "obsloc/velocity_command_t.hpp"
+#include "obsloc/sim/simulator.hpp"
 
 namespace obsloc {
 
@@ -74,13 +69,13 @@ struct FlightLogStats {
 struct FlightLog {
   std::string source;                  // file name, for messages
   std::vector<FlightSample> samples;   // strictly increasing utime
-  std::optional<trial_meta_t> meta;    // TRIAL_META of an LCM log
+  std::optional<RunMeta> meta;         // TRIAL_META of an LCM log
   // Recorded controller output of an LCM log (kept for metrics and passed through replay).
-  std::vector<velocity_command_t> commands;
-  std::vector<controller_status_t> statuses;
-  std::vector<formation_reference_t> references;
+  std::vector<CommandRecord> commands;
+  std::vector<StatusRecord> statuses;
+  std::vector<ReferenceRecord> references;
   // Recorded RELATIVE_ESTIMATE of an LCM log (replay makes its own; `obsloc live` evaluates these).
-  std::vector<relative_estimate_t> estimates;
+  std::vector<EstimateRecord> estimates;
   FlightLogStats stats;
   bool has_truth() const;
 };

@@ -1,11 +1,14 @@
-// Where a run's LCM messages go: an LCM event log (the format lcm-logger writes and
-// lcm-logplayer and Python's lcm.EventLog read) and, optionally, a live LCM bus.
+// Where a run's messages go: an LCM event log (the format lcm-logger writes and
+// lcm-logplayer and Python's lcm.EventLog read) and, optionally, a live LCM bus. Records
+// (records.hpp) go in; the sink encodes them as obsloc's LCM messages.
 #pragma once
 
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
+
+#include "obsloc/io/records.hpp"
 
 namespace lcm {
 class LCM;
@@ -24,19 +27,16 @@ class MessageSink {
   MessageSink(const MessageSink&) = delete;
   MessageSink& operator=(const MessageSink&) = delete;
 
-  template <class Msg>
-  void emit(const std::string& channel, std::int64_t utime, const Msg& msg) {
-    const int size = msg.getEncodedSize();
-    buffer_.resize(static_cast<std::size_t>(size));
-    msg.encode(buffer_.data(), 0, size);
-    write(channel, utime, buffer_);
-  }
+  // Logs (and publishes) `record` on `channel` (nullptr: its own, channel::of()), with the
+  // record's utime as the event's timestamp. Defined for every record type of records.hpp.
+  template <class Record>
+  void write(const Record& record, const char* channel = nullptr);
 
   // Closes the log and moves it to its final name.
   void finish();
 
  private:
-  void write(const std::string& channel, std::int64_t utime, const std::vector<std::uint8_t>& data);
+  void write_bytes(const std::string& channel, std::int64_t utime);  // buffer_
   [[noreturn]] void fail(const std::string& what);  // removes the .part, throws with strerror
   std::string log_path_;
   std::unique_ptr<lcm::LogFile> log_;
