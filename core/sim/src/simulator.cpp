@@ -8,27 +8,12 @@
 #include "obsloc/model/range_model.hpp"
 #include "obsloc/model/rotation.hpp"
 
+#include "flight.hpp"
+
 namespace obsloc {
-namespace {
 
-Pose draw_pose(Rng& rng, const SimParams& p, double height) {
-  Pose pose;
-  pose.x = rng.uniform(-p.init_position_half_width, p.init_position_half_width);
-  pose.y = rng.uniform(-p.init_position_half_width, p.init_position_half_width);
-  pose.yaw = rng.uniform(-p.init_yaw_half_width, p.init_yaw_half_width);
-  pose.height = height;
-  return pose;
-}
-
-// Exact for constant velocity and zero yaw rate; first order in the yaw rate otherwise.
-void fly(Pose& pose, double vx, double vy, double r, double dt) {
-  const Eigen::Vector2d v_world = Rotation2d(pose.yaw).rotate(vx, vy);
-  pose.x += v_world[0] * dt;
-  pose.y += v_world[1] * dt;
-  pose.yaw += r * dt;
-}
-
-}  // namespace
+using flight::draw_pose;
+using flight::fly;
 
 Simulator::Simulator(const SimParams& params, std::uint64_t trial_seed)
     : params_(params),
