@@ -8,6 +8,7 @@ add_library(obsloc_app STATIC
   src/live_nodes.cpp
   src/replay.cpp
   src/run_meta.cpp
+  src/swarm_trial.cpp
   src/trial.cpp
   src/trial_tally.cpp)
 target_include_directories(obsloc_app PUBLIC include ${CMAKE_CURRENT_BINARY_DIR}/include)

@@ -19,6 +19,8 @@ sim:
   height_j: 1.0              # m, robot j's (equal heights: 2-D ranges, as the references)
   init_position_half_width: 3.0  # m, initial world x, y of each robot uniform in [-w, w]
   init_yaw_half_width: 3.0       # rad, initial world yaw of each robot uniform in [-w, w]
+  robots: 2                  # M, 2..8: robot 0 is robot i, followers 1..M-1 (docs/swarm.md)
+  range_pairs: all           # M > 2: which pairs share the range slots: all (every pair) or star (0-k)
 
 faults:  # sensor faults the simulator injects (core/sim/include/obsloc/sim/faults.hpp); all off
   # A lower range rate is sim.range_period_steps (10-50 Hz = 10..2 steps at dt 0.01 s).
@@ -53,6 +55,8 @@ estimator:
   kind: bank           # bank: a Gaussian-sum bank of the EKF above, against the mirror
                        #   ambiguity (obsloc's fix); single: the paper's one EKF from
                        #   ekf.initial_state with P0
+  swarm: joint         # M > 2: joint (one EKF over all followers, every range) or star (a pair
+                       #   estimator per follower, 0-k ranges only, as ref. [16])
   bearings: 8          # bank: hypotheses around the first range circle ...
   yaws: 8              # ... times relative-yaw hypotheses
   prune_log_ratio: -30.0  # bank: drop hypotheses this far below the best (log likelihood)

@@ -9,6 +9,7 @@ add_library(obsloc_control STATIC
   src/nmpc_problem.cpp
   src/nmpc_warm_start.cpp
   src/random_controller.cpp
+  src/swarm_random_controller.cpp
   src/task.cpp)
 target_include_directories(obsloc_control PUBLIC include PRIVATE src)
 target_link_libraries(obsloc_control PUBLIC obsloc_model obsloc_defaults PRIVATE Ceres::ceres obsloc_warnings)

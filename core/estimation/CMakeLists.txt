@@ -7,6 +7,9 @@ add_library(obsloc_estimation STATIC
   src/ekf_bank.cpp
   src/estimator_runner.cpp
   src/fusion_horizon.cpp
-  src/range_measurement.cpp)
+  src/joint_swarm_estimator.cpp
+  src/range_measurement.cpp
+  src/star_swarm_estimator.cpp
+  src/swarm_estimator.cpp)
 target_include_directories(obsloc_estimation PUBLIC include)
 target_link_libraries(obsloc_estimation PUBLIC obsloc_model obsloc_defaults PRIVATE obsloc_warnings)

@@ -6,7 +6,8 @@ add_library(obsloc_model STATIC
   src/observability.cpp
   src/range_model.cpp
   src/relative_model.cpp
-  src/rng.cpp)
+  src/rng.cpp
+  src/swarm.cpp)
 target_include_directories(obsloc_model PUBLIC include)
 target_include_directories(obsloc_model SYSTEM PUBLIC
   $<TARGET_PROPERTY:Ceres::ceres,INTERFACE_INCLUDE_DIRECTORIES>)

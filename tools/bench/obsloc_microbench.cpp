@@ -8,7 +8,11 @@
 #include "obsloc/control/nmpc.hpp"
 #include "obsloc/model/observability.hpp"
 #include "obsloc/control/random_controller.hpp"
+#include "obsloc/control/swarm_random_controller.hpp"
+#include "obsloc/estimation/swarm_estimator.hpp"
+#include "obsloc/sim/range_schedule.hpp"
 #include "obsloc/sim/simulator.hpp"
+#include "obsloc/sim/swarm_simulator.hpp"
 
 namespace {
 
@@ -56,6 +60,32 @@ void BM_BankStep(benchmark::State& state) {
 BENCHMARK_TEMPLATE(BM_BankStep, obsloc::EkfBank);
 // The same with odometry-bias states in every filter (ekf.bias_states).
 BENCHMARK_TEMPLATE(BM_BankStep, obsloc::BiasEkfBank);
+
+// The swarm estimator over a whole 40-s random-motion trial (shared all-pairs ranging at
+// 100 Hz), per 10-ms step: the start (every follower's 64-hypothesis bank) included.
+// Arg: M robots. The "per_step" counter is the mean time of one step.
+void swarm_estimator_trial(benchmark::State& state, const char* kind) {
+  const auto& c = config();
+  const int M = static_cast<int>(state.range(0));
+  const obsloc::RangeSchedule schedule(obsloc::ranging_pairs(M, "all"), c.sim.range_period_steps);
+  obsloc::SwarmSimulator sim(c.sim, M, schedule, c.nmpc.d_safe, 1);
+  obsloc::SwarmRandomController controller(c.random, M, c.trial.dt, 1);
+  std::vector<obsloc::SwarmMeasurements> steps;
+  for (int k = 0; k < c.trial.steps(); ++k) steps.push_back(sim.step(controller.command(k)));
+  for (auto _ : state) {
+    const auto estimator = obsloc::make_swarm_estimator(kind, M, c.estimator, c.ekf);
+    for (const auto& m : steps) {
+      estimator->predict(m.velocities, c.trial.dt);
+      if (m.range_pair) benchmark::DoNotOptimize(estimator->update(*m.range_pair, m.range, m.heights));
+    }
+  }
+  state.counters["per_step"] = benchmark::Counter(
+      static_cast<double>(steps.size()), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+void BM_SwarmEstimatorJoint(benchmark::State& state) { swarm_estimator_trial(state, "joint"); }
+void BM_SwarmEstimatorStar(benchmark::State& state) { swarm_estimator_trial(state, "star"); }
+BENCHMARK(BM_SwarmEstimatorJoint)->Arg(2)->Arg(3)->Arg(5)->Arg(8)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SwarmEstimatorStar)->Arg(2)->Arg(3)->Arg(5)->Arg(8)->Unit(benchmark::kMillisecond);
 
 // One warm-started NMPC control step (shift, roll-out, one Ceres iteration) at horizon N.
 void BM_NmpcStep(benchmark::State& state) {

@@ -31,6 +31,7 @@ void add_campaign_options(CLI::App& cmd, CampaignOptions& o) {
       ->check(CLI::IsMember({"localize", "formation"}));
   cmd.add_option("--config", o.config, "YAML file overriding any subset of the default")
       ->check(CLI::ExistingFile);
+  add_swarm_options(cmd, o.swarm);
   cmd.add_flag("--force", o.force, "reuse a DIR made with another set-up, discarding its results");
 }
 
@@ -90,6 +91,7 @@ int run_campaign(const CampaignOptions& o) {
   }
   std::vector<ConfigOverride> overrides;
   if (!o.scenario.empty()) overrides.push_back({"task.scenario", o.scenario, "--scenario"});
+  append_swarm_overrides(o.swarm, overrides);
   const LoadedConfig config = load_config(o.config, overrides);
 
   const bool tty = isatty(STDERR_FILENO) != 0;

@@ -7,6 +7,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "swarm_options.hpp"
+
 namespace obsloc::tools {
 
 struct CampaignOptions {
@@ -17,6 +19,7 @@ struct CampaignOptions {
   int jobs = 0;
   std::string shard = "1/1";
   std::string scenario;
+  SwarmOptions swarm;
   std::optional<std::string> config;
   bool force = false;
 };

@@ -13,16 +13,38 @@
 #include "live_commands.hpp"
 #include "obsloc/io/config.hpp"
 #include "obsloc/app/run_meta.hpp"
+#include "obsloc/app/swarm_trial.hpp"
 #include "obsloc/app/trial.hpp"
+#include "swarm_options.hpp"
 
 namespace {
 
+int run_swarm_sim(const obsloc::LoadedConfig& cfg, const obsloc::TrialSpec& spec, bool json) {
+  const obsloc::SwarmTrialResult r = obsloc::run_swarm_trial(cfg, spec);
+  if (json) {
+    std::cout << obsloc::to_json(r).dump() << "\n";
+    return 0;
+  }
+  std::cout << fmt::format("{} seed {}, {} robots, {} estimator ({} pairs): ", r.controller, r.seed,
+                           r.robots, r.estimator, r.range_pairs);
+  for (const auto& f : r.followers) {
+    std::cout << fmt::format("follower {} t_conv {}  ", f.robot,
+                             f.t_conv ? fmt::format("{:.2f} s", *f.t_conv) : "never");
+  }
+  std::cout << fmt::format("pooled rmse x {:.3f} y {:.3f} psi {:.3f}, min_distance {:.3f} m, wall {:.3f} s\n",
+                           r.rmse_pooled[0], r.rmse_pooled[1], r.rmse_pooled[2], r.min_distance, r.wall_s);
+  return 0;
+}
+
 int run_sim(const std::optional<std::string>& config_path, const std::string& scenario,
-            obsloc::TrialSpec spec, std::optional<double> duration, bool json) {
+            const obsloc::tools::SwarmOptions& swarm, obsloc::TrialSpec spec,
+            std::optional<double> duration, bool json) {
   std::vector<obsloc::ConfigOverride> overrides;
   if (!scenario.empty()) overrides.push_back({"task.scenario", scenario, "--scenario"});
   if (duration) overrides.push_back({"trial.duration", fmt::format("{}", *duration), "--duration"});
+  obsloc::tools::append_swarm_overrides(swarm, overrides);
   const obsloc::LoadedConfig cfg = obsloc::load_config(config_path, overrides);
+  if (cfg.config.sim.robots > 2) return run_swarm_sim(cfg, spec, json);
   const obsloc::TrialResult r = obsloc::run_trial(cfg, spec);
   if (json) {
     std::cout << obsloc::to_json(r).dump() << "\n";
@@ -75,6 +97,8 @@ int main(int argc, char** argv) {
                   "paper example: yaw_i = 0 and yaw_j = this (rad)")
       ->check(obsloc::tools::Finite);
   sim->add_flag("--json", sim_json, "print one JSON object of the trial's results");
+  obsloc::tools::SwarmOptions sim_swarm;
+  obsloc::tools::add_swarm_options(*sim, sim_swarm);
 
   obsloc::tools::CampaignOptions campaign_opts;
   auto* campaign = app.add_subcommand("campaign", "run the paired Monte Carlo comparison");
@@ -100,7 +124,7 @@ int main(int argc, char** argv) {
       }
       return 0;
     }
-    if (sim->parsed()) return run_sim(sim_config, sim_scenario, spec, sim_duration, sim_json);
+    if (sim->parsed()) return run_sim(sim_config, sim_scenario, sim_swarm, spec, sim_duration, sim_json);
     if (campaign->parsed()) return obsloc::tools::run_campaign(campaign_opts);
     if (merge->parsed()) return obsloc::tools::run_merge(merge_opts);
     if (const auto rc = live_cmds->run()) return *rc;

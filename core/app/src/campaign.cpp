@@ -21,6 +21,7 @@
 #include "obsloc/sim/metrics.hpp"
 #include "obsloc/model/rng.hpp"
 #include "obsloc/app/run_meta.hpp"
+#include "obsloc/app/swarm_trial.hpp"
 #include "obsloc/app/trial.hpp"
 
 namespace obsloc {
@@ -158,7 +159,32 @@ double mean(const std::vector<double>& v) {
 }
 
 // Per-controller aggregates of the paper's metrics (section 4.2).
+// A swarm campaign's figures (swarm_trial.hpp): every follower converged, the slowest
+// follower's convergence time, the RMSE pooled over trials and followers, the mean NEES.
+ojson aggregate_swarm(const std::vector<const ojson*>& results) {
+  ojson agg;
+  agg["trials"] = results.size();
+  std::vector<double> t;
+  double nees = 0.0;
+  for (const ojson* r : results) {
+    if ((*r)["converged"].get<bool>()) t.push_back((*r)["t_conv_slowest"].get<double>());
+    nees += (*r)["nees_mean"].get<double>();
+  }
+  agg["converged_all_followers"] = t.size();
+  agg["t_conv_slowest_mean"] = t.empty() ? ojson() : ojson(mean(t));
+  agg["t_conv_slowest_median"] = t.empty() ? ojson() : ojson(percentile(t, 0.5));
+  agg["t_conv_slowest_max"] = t.empty() ? ojson() : ojson(*std::max_element(t.begin(), t.end()));
+  for (const char* a : {"x", "y", "psi"}) {
+    double sq = 0.0;
+    for (const ojson* r : results) sq += std::pow((*r)["rmse_pooled"][a].get<double>(), 2);
+    agg["rmse_last5_pooled"][a] = results.empty() ? ojson() : ojson(std::sqrt(sq / results.size()));
+  }
+  agg["nees_mean"] = results.empty() ? ojson() : ojson(nees / results.size());
+  return agg;
+}
+
 ojson aggregate(const std::vector<const ojson*>& results) {
+  if (!results.empty() && results.front()->contains("robots")) return aggregate_swarm(results);
   ojson agg;
   agg["trials"] = results.size();
   int all_converged = 0;
@@ -281,9 +307,15 @@ CampaignOutcome run_campaign(const LoadedConfig& config, const CampaignSpec& spe
         t.seed = trial_seed(spec.seed, job.trial);
         t.trial_index = job.trial;
         t.log_path = log_path(dir, job.controller, job.trial).string();
-        const TrialResult r = run_trial(config, t);
         // The result goes last: a result file means the log is whole.
-        write_atomically(result_path(dir, job.controller, job.trial), to_json(r).dump(2) + "\n");
+        if (config.config.sim.robots > 2) {  // the swarm: no log yet (swarm_trial.hpp)
+          t.log_path.clear();
+          write_atomically(result_path(dir, job.controller, job.trial),
+                           to_json(run_swarm_trial(config, t)).dump(2) + "\n");
+        } else {
+          write_atomically(result_path(dir, job.controller, job.trial),
+                           to_json(run_trial(config, t)).dump(2) + "\n");
+        }
         std::lock_guard<std::mutex> lock(mutex);
         ++state.done;
         state.elapsed_s =

@@ -10,6 +10,8 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include "obsloc/model/swarm.hpp"
+
 namespace obsloc {
 namespace {
 
@@ -265,6 +267,8 @@ Config read_config(const Reader& r) {
   c.sim.height_j = r.number("sim.height_j", -1e3, 1e3);
   c.sim.init_position_half_width = r.number("sim.init_position_half_width", 0.0, 1e3);
   c.sim.init_yaw_half_width = r.number("sim.init_yaw_half_width", 0.0, 100.0);
+  c.sim.robots = r.integer("sim.robots", 2, kMaxRobots);
+  c.sim.range_pairs = r.choice("sim.range_pairs", {"all", "star"});
 
   read_faults(r, c.trial.dt, c.sim.faults);
 
@@ -285,6 +289,7 @@ Config read_config(const Reader& r) {
   c.ekf.bias_yaw_rate_walk_std = r.number("ekf.bias_yaw_rate_walk_std", 0.0, 10.0);
 
   c.estimator.kind = r.choice("estimator.kind", {"bank", "single"});
+  c.estimator.swarm = r.choice("estimator.swarm", {"joint", "star"});
   c.estimator.bearings = r.integer("estimator.bearings", 1, 64);
   c.estimator.yaws = r.integer("estimator.yaws", 1, 64);
   c.estimator.prune_log_ratio = r.number("estimator.prune_log_ratio", -1e6, -1e-3);

@@ -31,6 +31,8 @@ class RelativeEstimator {
 struct EstimatorParams {
   // "bank": a Gaussian-sum bank of EKFs (below); "single": the paper's EKF from ekf.initial_state
   std::string kind = defaults::estimator::kind;
+  // M > 2: "joint" or "star" (swarm_estimator.hpp)
+  std::string swarm = defaults::estimator::swarm;
   // bank: initial hypotheses around the first range circle
   int bearings = defaults::estimator::bearings;
   // bank: initial relative-yaw hypotheses per bearing

@@ -1,6 +1,7 @@
 // Eq. 4 for one scalar measurement on a filter of any dimension N: the innovation and its
-// gate, then the gain and the Joseph-form covariance update. Shared by RelativeEkf (N = 3)
-// and BiasAugmentedEkf (N = 6), which differ only in what the gain's rows correct.
+// gate, then the gain and the Joseph-form covariance update. Shared by RelativeEkf (N = 3),
+// BiasAugmentedEkf (N = 6), which differ only in what the gain's rows correct, and the joint
+// swarm filter (N = Eigen::Dynamic, 3 per follower).
 #pragma once
 
 #include <Eigen/Core>
@@ -30,7 +31,7 @@ Eigen::Matrix<double, N, 1> joseph_update(const Eigen::Matrix<double, 1, N>& H, 
                                           double R, Eigen::Matrix<double, N, N>& P) {
   using MatrixN = Eigen::Matrix<double, N, N>;
   const Eigen::Matrix<double, N, 1> K = P * H.transpose() / S;
-  const MatrixN IKH = MatrixN::Identity() - K * H;
+  const MatrixN IKH = MatrixN::Identity(P.rows(), P.cols()) - K * H;
   P = IKH * P * IKH.transpose() + R * K * K.transpose();
   P = (0.5 * (P + P.transpose())).eval();  // eval: no aliasing
   return K;

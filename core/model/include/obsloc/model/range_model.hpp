@@ -18,4 +18,20 @@ T range_model(const Eigen::Matrix<T, 3, 1>& x, double dh) {
 // H = dd/dx = [x/d, y/d, 0]; zero where d = 0 (the range says nothing there).
 Eigen::RowVector3d range_jacobian(const State& x, double dh);
 
+// Eq. 2 between two followers k and l of robot 0 (the swarm), from their states in robot 0's
+// frame: d = sqrt(|p_0l - p_0k|^2 + dh^2), dh = h_l - h_k.
+template <typename T>
+T follower_range_model(const Eigen::Matrix<T, 3, 1>& x_k, const Eigen::Matrix<T, 3, 1>& x_l,
+                       double dh) {
+  const T dx = x_l[0] - x_k[0], dy = x_l[1] - x_k[1];
+  return nested_sqrt(dx * dx + dy * dy + constant<T>(dh * dh));
+}
+
+// dd/dx_k = [(x_k - x_l)/d, (y_k - y_l)/d, 0] and dd/dx_l = -dd/dx_k; zero where d = 0.
+struct FollowerRangeJacobian {
+  Eigen::RowVector3d wrt_k = Eigen::RowVector3d::Zero();
+  Eigen::RowVector3d wrt_l = Eigen::RowVector3d::Zero();
+};
+FollowerRangeJacobian follower_range_jacobian(const State& x_k, const State& x_l, double dh);
+
 }  // namespace obsloc

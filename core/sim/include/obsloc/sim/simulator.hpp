@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 
 #include "obsloc/config/defaults.hpp"
 #include "obsloc/sim/faults.hpp"
@@ -33,6 +34,9 @@ struct SimParams {
   // m: world x, y in [-w, w]
   double init_position_half_width = defaults::sim::init_position_half_width;
   double init_yaw_half_width = defaults::sim::init_yaw_half_width;  // rad: initial yaws in [-w, w]
+  // M robots (2: the pair; more: SwarmSimulator) and the pairs sharing the range slots
+  int robots = defaults::sim::robots;
+  std::string range_pairs = defaults::sim::range_pairs;  // "all" or "star"
   // sensor faults (all off by default)
   FaultParams faults;
 };

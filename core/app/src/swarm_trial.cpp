@@ -1,0 +1,160 @@
+// The swarm's closed loop and its metrics.
+#include "obsloc/app/swarm_trial.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <Eigen/Cholesky>
+
+#include "obsloc/control/swarm_random_controller.hpp"
+#include "obsloc/estimation/joint_swarm_estimator.hpp"
+#include "obsloc/estimation/swarm_estimator.hpp"
+#include "obsloc/model/angles.hpp"
+#include "obsloc/sim/range_schedule.hpp"
+#include "obsloc/sim/swarm_simulator.hpp"
+
+namespace obsloc {
+namespace {
+
+double min_pair_distance(const std::vector<Pose>& poses) {
+  double d = std::numeric_limits<double>::infinity();
+  for (std::size_t a = 0; a < poses.size(); ++a)
+    for (std::size_t b = a + 1; b < poses.size(); ++b)
+      d = std::min(d, std::hypot(poses[b].x - poses[a].x, poses[b].y - poses[a].y));
+  return d;
+}
+
+}  // namespace
+
+SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  const Config& cfg = loaded.config;
+  const int M = cfg.sim.robots;
+  if (M < 3) throw std::invalid_argument("a swarm trial needs sim.robots > 2 (2 is the pair trial)");
+  if (spec.controller != "random") {
+    throw std::invalid_argument("sim.robots = " + std::to_string(M) + ": controller '" +
+                                spec.controller + "' does not plan a swarm yet; use random");
+  }
+  if (!spec.log_path.empty() || !spec.lcm_url.empty()) {
+    throw std::invalid_argument("sim.robots > 2: the swarm's LCM messages do not exist yet (no --log, --lcm)");
+  }
+  if (cfg.sim.faults.any()) throw std::invalid_argument("sim.robots > 2: sensor faults are the pair's only");
+  if (spec.relative_yaw) throw std::invalid_argument("sim.robots > 2: --relative-yaw is the pair's example");
+
+  const double dt = cfg.trial.dt;
+  const int steps = cfg.trial.steps();
+  const RangeSchedule schedule(ranging_pairs(M, cfg.sim.range_pairs), cfg.sim.range_period_steps);
+  SwarmSimulator sim(cfg.sim, M, schedule, cfg.nmpc.d_safe, spec.seed);
+  const auto estimator = make_swarm_estimator(cfg.estimator.swarm, M, cfg.estimator, cfg.ekf);
+  SwarmRandomController controller(cfg.random, M, dt, spec.seed);
+
+  const auto n_followers = static_cast<std::size_t>(M - 1);
+  std::vector<double> times;
+  std::vector<std::vector<Eigen::Vector3d>> errors(n_followers);
+  std::vector<std::vector<double>> nees(n_followers);
+  SwarmTrialResult r;
+  r.controller = "random";
+  r.estimator = estimator->name();
+  r.range_pairs = cfg.sim.range_pairs;
+  r.seed = spec.seed;
+  r.trial_index = spec.trial_index;
+  r.robots = M;
+  r.min_distance = min_pair_distance(sim.poses());
+
+  auto record = [&](std::int64_t step) {
+    times.push_back(static_cast<double>(step) * dt);
+    for (int k = 1; k < M; ++k) {
+      Eigen::Vector3d e = estimator->state(k) - sim.relative_truth(k);
+      e[2] = wrap_angle(e[2]);
+      const auto kk = static_cast<std::size_t>(k - 1);
+      errors[kk].push_back(e);
+      nees[kk].push_back(e.dot(estimator->covariance(k).ldlt().solve(e)));
+    }
+    r.min_distance = std::min(r.min_distance, min_pair_distance(sim.poses()));
+  };
+  record(0);
+  for (std::int64_t k = 0; k < steps; ++k) {
+    const SwarmMeasurements m = sim.step(controller.command(k));
+    estimator->predict(m.velocities, dt);
+    if (m.range_pair) {
+      estimator->update(*m.range_pair, m.range, m.heights);
+      ++r.ranges;
+    }
+    record(k + 1);
+  }
+
+  const double t_end = times.back();
+  double sq[3] = {0.0, 0.0, 0.0};
+  r.converged = true;
+  for (int k = 1; k < M; ++k) {
+    const auto kk = static_cast<std::size_t>(k - 1);
+    FollowerResult f;
+    f.robot = k;
+    f.metrics = compute_metrics(times, errors[kk], cfg.metrics);
+    if (f.metrics.converged_all()) {
+      f.t_conv = std::max({*f.metrics.axis[0].t_conv, *f.metrics.axis[1].t_conv,
+                           *f.metrics.axis[2].t_conv});
+    }
+    double n_sum = 0.0;
+    long n = 0;
+    for (std::size_t s = 0; s < times.size(); ++s) {
+      if (times[s] > t_end - cfg.metrics.last_window) {
+        n_sum += nees[kk][s];
+        ++n;
+      }
+    }
+    f.nees_mean = n > 0 ? n_sum / static_cast<double>(n) : 0.0;
+    for (int a = 0; a < 3; ++a) sq[a] += f.metrics.axis[static_cast<std::size_t>(a)].rmse_last *
+                                         f.metrics.axis[static_cast<std::size_t>(a)].rmse_last;
+    r.converged = r.converged && f.t_conv.has_value();
+    if (f.t_conv) r.t_conv_slowest = std::max(r.t_conv_slowest.value_or(0.0), *f.t_conv);
+    r.nees_mean += f.nees_mean / static_cast<double>(M - 1);
+    r.followers.push_back(f);
+  }
+  if (!r.converged) r.t_conv_slowest.reset();
+  for (int a = 0; a < 3; ++a) r.rmse_pooled[a] = std::sqrt(sq[a] / static_cast<double>(M - 1));
+  if (const auto* joint = dynamic_cast<const JointSwarmEstimator*>(estimator.get())) {
+    r.reseeds = joint->reseeds();
+  }
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  return r;
+}
+
+nlohmann::ordered_json to_json(const SwarmTrialResult& r) {
+  using json = nlohmann::ordered_json;
+  auto opt = [](const std::optional<double>& v) { return v ? json(*v) : json(nullptr); };
+  const char* axes[3] = {"x", "y", "psi"};
+  json j;
+  j["controller"] = r.controller;
+  j["seed"] = r.seed;
+  j["trial"] = r.trial_index;
+  j["robots"] = r.robots;
+  j["estimator"] = r.estimator;
+  j["range_pairs"] = r.range_pairs;
+  j["converged"] = r.converged;
+  j["t_conv_slowest"] = opt(r.t_conv_slowest);
+  j["rmse_pooled"] = json::object();
+  for (int a = 0; a < 3; ++a) j["rmse_pooled"][axes[a]] = r.rmse_pooled[a];
+  j["nees_mean"] = r.nees_mean;
+  j["min_distance"] = r.min_distance;
+  j["ranges"] = r.ranges;
+  j["reseeds"] = r.reseeds;
+  j["followers"] = json::object();
+  for (const FollowerResult& f : r.followers) {
+    json fj;
+    fj["t_conv"] = opt(f.t_conv);
+    for (int a = 0; a < 3; ++a) {
+      fj["t_conv_axis"][axes[a]] = opt(f.metrics.axis[static_cast<std::size_t>(a)].t_conv);
+      fj["rmse_last5"][axes[a]] = f.metrics.axis[static_cast<std::size_t>(a)].rmse_last;
+    }
+    fj["nees_mean"] = f.nees_mean;
+    j["followers"][std::to_string(f.robot)] = fj;
+  }
+  j["wall_s"] = r.wall_s;
+  return j;
+}
+
+}  // namespace obsloc
