@@ -10,7 +10,10 @@
 #include <numeric>
 #include <stdexcept>
 
+#include "lcm_messages.hpp"
 #include "obsloc/app/swarm_trial.hpp"
+#include "obsloc/io/channels.hpp"
+#include "obsloc/io/event_log.hpp"
 #include "obsloc/control/random_controller.hpp"
 #include "obsloc/control/swarm_random_controller.hpp"
 #include "obsloc/estimation/joint_swarm_estimator.hpp"
@@ -185,6 +188,93 @@ TEST(Swarm, SameSeedSameTrialAndTheNmpcIsRefused) {
   EXPECT_EQ(strip(a), strip(b));
   spec.controller = "nmpc";
   EXPECT_THROW(run_swarm_trial(cfg, spec), std::invalid_argument);
+}
+
+// A swarm trial's log: every channel, every step, in the schedule's pairs; its last estimate
+// and truth are the trial's; the swarm messages survive the round trip through LCM exactly.
+TEST(Swarm, LogHoldsEveryRobotsMessagesAndTheTrialsEstimates) {
+  const LoadedConfig cfg = swarm_config(4, "all", "joint", 2.0);
+  TrialSpec spec;
+  spec.seed = 9;
+  spec.log_path = testing::TempDir() + "swarm_log_test.lcmlog";
+  const SwarmTrialResult result = run_swarm_trial(cfg, spec);
+  EventLogReader reader(spec.log_path);
+  std::map<std::string, long> count;
+  std::vector<RobotPair> ranged;
+  std::optional<SwarmEstimateRecord> last_estimate;
+  std::optional<SwarmTruthRecord> last_truth;
+  EventLogEvent ev;
+  while (reader.next(ev)) {
+    ++count[ev.channel];
+    if (ev.channel == channel::kRange) {
+      range_t m;
+      ASSERT_TRUE(decode_message(ev.data.data(), ev.data.size(), m));
+      ASSERT_EQ(invalid_reason(m), "");
+      ranged.push_back({m.from_robot, m.to_robot});
+    } else if (ev.channel == channel::kSwarmEstimate) {
+      swarm_estimate_t m;
+      ASSERT_TRUE(decode_message(ev.data.data(), ev.data.size(), m));
+      ASSERT_EQ(invalid_reason(m), "");
+      last_estimate = to_record(m);
+    } else if (ev.channel == channel::kSwarmGroundTruth) {
+      swarm_truth_t m;
+      ASSERT_TRUE(decode_message(ev.data.data(), ev.data.size(), m));
+      ASSERT_EQ(invalid_reason(m), "");
+      last_truth = to_record(m);
+    }
+  }
+  EXPECT_FALSE(reader.truncated());
+  EXPECT_EQ(count[channel::kTrialMeta], 1);
+  for (const std::string ch : {"SWARM_COMMAND", "ODOMETRY_I", "ODOMETRY_J", "ODOMETRY_J2", "ODOMETRY_J3", "RANGE"}) {
+    EXPECT_EQ(count[ch], 200) << ch;
+  }
+  EXPECT_EQ(count[channel::kSwarmEstimate], 201);
+  EXPECT_EQ(count[channel::kSwarmGroundTruth], 201);
+  const auto pairs = ranging_pairs(4, "all");
+  ASSERT_EQ(ranged.size(), 200u);
+  for (std::size_t n = 0; n < ranged.size(); ++n) EXPECT_EQ(ranged[n], pairs[n % pairs.size()]) << n;
+  ASSERT_TRUE(last_estimate && last_truth);
+  EXPECT_EQ(last_estimate->estimator, "joint");
+  ASSERT_EQ(last_estimate->followers.size(), 3u);
+  ASSERT_EQ(last_truth->poses.size(), 4u);
+  for (int k = 1; k < 4; ++k) {  // the final error is what the metrics saw
+    const Eigen::Vector3d e = last_estimate->followers[static_cast<std::size_t>(k - 1)].x -
+                              last_truth->relative[static_cast<std::size_t>(k - 1)];
+    EXPECT_LT(std::abs(e[0]), 10.0);
+    EXPECT_EQ(last_estimate->followers[static_cast<std::size_t>(k - 1)].robot, k);
+  }
+  EXPECT_EQ(result.ranges, 200);
+  // Round trip of a record with every field set.
+  SwarmEstimateRecord r{123, "star", {}};
+  for (int k = 1; k < 4; ++k) {
+    FollowerEstimate f;
+    f.robot = k;
+    f.x = State(0.1 * k, -0.2 * k, 0.3);
+    f.P = Covariance::Identity() * k + Covariance::Constant(0.01);
+    f.hypotheses = 10 + k;
+    f.joined = k % 2 == 0;
+    r.followers.push_back(f);
+  }
+  const swarm_estimate_t m = to_message(r);
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(m.getEncodedSize()));
+  m.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+  swarm_estimate_t back;
+  ASSERT_TRUE(decode_message(bytes.data(), bytes.size(), back));
+  const SwarmEstimateRecord b = to_record(back);
+  ASSERT_EQ(b.followers.size(), 3u);
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(b.followers[k].x, r.followers[k].x);
+    EXPECT_EQ(b.followers[k].P, r.followers[k].P);
+    EXPECT_EQ(b.followers[k].hypotheses, r.followers[k].hypotheses);
+    EXPECT_EQ(b.followers[k].joined, r.followers[k].joined);
+  }
+  back.x[1] = std::nan("");
+  EXPECT_EQ(invalid_reason(back), "non-finite state");
+  back.x[1] = 0.0;
+  back.robot[0] = 9;
+  EXPECT_EQ(invalid_reason(back), "follower id not in 1..7");
+  range_t self = to_message(RangeRecord{0, 2, 2, 1.0});
+  EXPECT_EQ(invalid_reason(self), "range not between two robots 0..7");
 }
 
 // Over fixed seeds, with every pair sharing the slots: the joint estimator, which fuses the

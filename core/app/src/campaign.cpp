@@ -308,8 +308,7 @@ CampaignOutcome run_campaign(const LoadedConfig& config, const CampaignSpec& spe
         t.trial_index = job.trial;
         t.log_path = log_path(dir, job.controller, job.trial).string();
         // The result goes last: a result file means the log is whole.
-        if (config.config.sim.robots > 2) {  // the swarm: no log yet (swarm_trial.hpp)
-          t.log_path.clear();
+        if (config.config.sim.robots > 2) {
           write_atomically(result_path(dir, job.controller, job.trial),
                            to_json(run_swarm_trial(config, t)).dump(2) + "\n");
         } else {

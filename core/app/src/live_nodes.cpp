@@ -224,6 +224,10 @@ void EstimatorNode::on_odometry(const OdometryRecord& m, const std::string& chan
 }
 
 void EstimatorNode::on_range(const RangeRecord& m, const std::string& channel) {
+  if (!((m.from_robot == 0 && m.to_robot == 1) || (m.from_robot == 1 && m.to_robot == 0))) {
+    ++counts_.invalid[channel];  // the pair's node: a swarm's range is not for it
+    return;
+  }
   if (!admit(m.utime, channel)) return;
   if (pending_ && m.utime > *pending_) close();
   if (!pending_) open(m.utime);

@@ -9,9 +9,13 @@
 
 #include <Eigen/Cholesky>
 
+#include "obsloc/app/run_meta.hpp"
 #include "obsloc/control/swarm_random_controller.hpp"
 #include "obsloc/estimation/joint_swarm_estimator.hpp"
 #include "obsloc/estimation/swarm_estimator.hpp"
+#include "obsloc/io/message_sink.hpp"
+#include "obsloc/io/records.hpp"
+#include "obsloc/io/swarm_records.hpp"
 #include "obsloc/model/angles.hpp"
 #include "obsloc/sim/range_schedule.hpp"
 #include "obsloc/sim/swarm_simulator.hpp"
@@ -38,9 +42,6 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
     throw std::invalid_argument("sim.robots = " + std::to_string(M) + ": controller '" +
                                 spec.controller + "' does not plan a swarm yet; use random");
   }
-  if (!spec.log_path.empty() || !spec.lcm_url.empty()) {
-    throw std::invalid_argument("sim.robots > 2: the swarm's LCM messages do not exist yet (no --log, --lcm)");
-  }
   if (cfg.sim.faults.any()) throw std::invalid_argument("sim.robots > 2: sensor faults are the pair's only");
   if (spec.relative_yaw) throw std::invalid_argument("sim.robots > 2: --relative-yaw is the pair's example");
 
@@ -50,6 +51,8 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
   SwarmSimulator sim(cfg.sim, M, schedule, cfg.nmpc.d_safe, spec.seed);
   const auto estimator = make_swarm_estimator(cfg.estimator.swarm, M, cfg.estimator, cfg.ekf);
   SwarmRandomController controller(cfg.random, M, dt, spec.seed);
+  MessageSink sink(spec.log_path, spec.lcm_url);
+  sink.write(run_meta("random", spec.seed, spec.trial_index, loaded));
 
   const auto n_followers = static_cast<std::size_t>(M - 1);
   std::vector<double> times;
@@ -65,6 +68,9 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
   r.min_distance = min_pair_distance(sim.poses());
 
   auto record = [&](std::int64_t step) {
+    const std::int64_t utime = step_utime(step, dt);
+    sink.write(swarm_truth_record(utime, sim));
+    sink.write(swarm_estimate_record(utime, *estimator));
     times.push_back(static_cast<double>(step) * dt);
     for (int k = 1; k < M; ++k) {
       Eigen::Vector3d e = estimator->state(k) - sim.relative_truth(k);
@@ -77,14 +83,23 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
   };
   record(0);
   for (std::int64_t k = 0; k < steps; ++k) {
-    const SwarmMeasurements m = sim.step(controller.command(k));
+    const std::vector<BodyVelocity>& u = controller.command(k);
+    sink.write(SwarmCommandRecord{step_utime(k, dt), "random", u});
+    const SwarmMeasurements m = sim.step(u);
+    const std::int64_t utime_next = step_utime(k + 1, dt);
+    for (int robot = 0; robot < M; ++robot) {
+      const BodyVelocity& v = m.velocities[static_cast<std::size_t>(robot)];
+      sink.write(OdometryRecord{utime_next, robot, v[0], v[1], v[2], m.heights[static_cast<std::size_t>(robot)]});
+    }
     estimator->predict(m.velocities, dt);
     if (m.range_pair) {
+      sink.write(RangeRecord{utime_next, m.range_pair->a, m.range_pair->b, m.range});
       estimator->update(*m.range_pair, m.range, m.heights);
       ++r.ranges;
     }
     record(k + 1);
   }
+  sink.finish();
 
   const double t_end = times.back();
   double sq[3] = {0.0, 0.0, 0.0};

@@ -196,6 +196,11 @@ FlightLog read_lcm_flight_log(const std::string& path) {
     } else if (ch == channel::kRange) {
       range_t m;
       if (!take(m)) continue;
+      if (!((m.from_robot == 0 && m.to_robot == 1) || (m.from_robot == 1 && m.to_robot == 0))) {
+        ++st.invalid[ch];  // a swarm's range: this reader is the pair's
+        warn(event_msg("range not between robots 0 and 1"));
+        continue;
+      }
       FlightSample& s = sample_at(m.utime);
       if (s.range) ++st.duplicates[ch];
       s.range = m.range;

@@ -152,6 +152,9 @@ OBSLOC_BUS_RECORD(EstimateRecord)
 OBSLOC_BUS_RECORD(CommandRecord)
 OBSLOC_BUS_RECORD(StatusRecord)
 OBSLOC_BUS_RECORD(ReferenceRecord)
+OBSLOC_BUS_RECORD(SwarmEstimateRecord)
+OBSLOC_BUS_RECORD(SwarmTruthRecord)
+OBSLOC_BUS_RECORD(SwarmCommandRecord)
 #undef OBSLOC_BUS_RECORD
 
 }  // namespace obsloc

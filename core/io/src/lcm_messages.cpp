@@ -1,7 +1,11 @@
 // obsloc's records as LCM messages and back, and the checks on received messages.
 #include "lcm_messages.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
+
+#include "obsloc/model/swarm.hpp"
 
 namespace obsloc {
 namespace {
@@ -122,6 +126,84 @@ formation_reference_t to_message(const ReferenceRecord& r) {
   return m;
 }
 
+swarm_estimate_t to_message(const SwarmEstimateRecord& r) {
+  swarm_estimate_t m{};
+  m.utime = r.utime;
+  m.estimator = r.estimator;
+  m.followers = static_cast<std::int8_t>(r.followers.size());
+  for (const FollowerEstimate& f : r.followers) {
+    m.robot.push_back(static_cast<std::int8_t>(f.robot));
+    m.x.push_back(f.x[0]);
+    m.y.push_back(f.x[1]);
+    m.psi.push_back(f.x[2]);
+    std::vector<double> cov(9);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) cov[static_cast<std::size_t>(3 * i + j)] = f.P(i, j);
+    m.covariance.push_back(cov);
+    m.hypotheses.push_back(f.hypotheses);
+    m.joined.push_back(f.joined);
+  }
+  return m;
+}
+
+swarm_truth_t to_message(const SwarmTruthRecord& r) {
+  swarm_truth_t m{};
+  m.utime = r.utime;
+  m.robots = static_cast<std::int8_t>(r.poses.size());
+  for (const Pose& p : r.poses) m.pose.push_back({p.x, p.y, p.yaw, p.height});
+  m.followers = static_cast<std::int8_t>(r.relative.size());
+  for (const State& x : r.relative) {
+    m.x.push_back(x[0]);
+    m.y.push_back(x[1]);
+    m.psi.push_back(x[2]);
+  }
+  return m;
+}
+
+swarm_command_t to_message(const SwarmCommandRecord& r) {
+  swarm_command_t m{};
+  m.utime = r.utime;
+  m.controller = r.controller;
+  m.robots = static_cast<std::int8_t>(r.velocity.size());
+  for (const BodyVelocity& v : r.velocity) m.velocity.push_back({v[0], v[1], v[2]});
+  return m;
+}
+
+SwarmEstimateRecord to_record(const swarm_estimate_t& m) {
+  SwarmEstimateRecord r;
+  r.utime = m.utime;
+  r.estimator = m.estimator;
+  for (std::size_t k = 0; k < static_cast<std::size_t>(m.followers); ++k) {
+    FollowerEstimate f;
+    f.robot = m.robot[k];
+    f.x = State(m.x[k], m.y[k], m.psi[k]);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) f.P(i, j) = m.covariance[k][static_cast<std::size_t>(3 * i + j)];
+    f.hypotheses = m.hypotheses[k];
+    f.joined = m.joined[k];
+    r.followers.push_back(f);
+  }
+  return r;
+}
+
+SwarmTruthRecord to_record(const swarm_truth_t& m) {
+  SwarmTruthRecord r;
+  r.utime = m.utime;
+  for (const auto& p : m.pose) r.poses.push_back(Pose{p[0], p[1], p[2], p[3]});
+  for (std::size_t k = 0; k < static_cast<std::size_t>(m.followers); ++k) {
+    r.relative.push_back(State(m.x[k], m.y[k], m.psi[k]));
+  }
+  return r;
+}
+
+SwarmCommandRecord to_record(const swarm_command_t& m) {
+  SwarmCommandRecord r;
+  r.utime = m.utime;
+  r.controller = m.controller;
+  for (const auto& v : m.velocity) r.velocity.push_back(BodyVelocity(v[0], v[1], v[2]));
+  return r;
+}
+
 RunMeta to_record(const trial_meta_t& m) {
   return RunMeta{m.utime, m.controller, m.seed, m.trial, m.scenario, m.obsloc_version,
                  m.config_yaml};
@@ -197,8 +279,8 @@ std::string invalid_reason(const range_t& m) {
   if (!finite(m.range)) return "non-finite range";
   if (m.range < 0.0) return "negative range";
   if (m.range > kMaxRange) return "range above 100 km (impossible)";
-  const bool pair = (m.from_robot == 0 && m.to_robot == 1) || (m.from_robot == 1 && m.to_robot == 0);
-  if (!pair) return "range not between robots 0 and 1";
+  const int a = std::min(m.from_robot, m.to_robot), b = std::max(m.from_robot, m.to_robot);
+  if (a < 0 || b >= kMaxRobots || a == b) return "range not between two robots 0..7";
   return "";
 }
 
@@ -231,6 +313,46 @@ std::string invalid_reason(const ground_truth_t& m) {
   if (!finite(m.x) || !finite(m.y) || !finite(m.psi)) return "non-finite relative truth";
   for (int k = 0; k < 4; ++k)
     if (!finite(m.pose_i[k]) || !finite(m.pose_j[k])) return "non-finite pose";
+  return "";
+}
+
+}  // namespace obsloc
+
+namespace obsloc {
+
+std::string invalid_reason(const swarm_estimate_t& m) {
+  if (auto r = check_utime(m.utime); !r.empty()) return r;
+  if (m.followers < 1 || m.followers >= kMaxRobots) return "follower count not in 1..7";
+  for (std::size_t k = 0; k < static_cast<std::size_t>(m.followers); ++k) {
+    if (m.robot[k] < 1 || m.robot[k] >= kMaxRobots) return "follower id not in 1..7";
+    if (!finite(m.x[k]) || !finite(m.y[k]) || !finite(m.psi[k])) return "non-finite state";
+    for (double v : m.covariance[k])
+      if (!finite(v)) return "non-finite covariance";
+    if (m.hypotheses[k] < 0) return "negative hypothesis count";
+  }
+  return "";
+}
+
+std::string invalid_reason(const swarm_truth_t& m) {
+  if (auto r = check_utime(m.utime); !r.empty()) return r;
+  if (m.robots < 2 || m.robots > kMaxRobots || m.followers != m.robots - 1) {
+    return "robot count not in 2..8 or followers not robots - 1";
+  }
+  for (const auto& p : m.pose)
+    for (double v : p)
+      if (!finite(v)) return "non-finite pose";
+  for (std::size_t k = 0; k < static_cast<std::size_t>(m.followers); ++k) {
+    if (!finite(m.x[k]) || !finite(m.y[k]) || !finite(m.psi[k])) return "non-finite relative truth";
+  }
+  return "";
+}
+
+std::string invalid_reason(const swarm_command_t& m) {
+  if (auto r = check_utime(m.utime); !r.empty()) return r;
+  if (m.robots < 2 || m.robots > kMaxRobots) return "robot count not in 2..8";
+  for (const auto& v : m.velocity)
+    for (double c : v)
+      if (!finite(c)) return "non-finite command";
   return "";
 }
 

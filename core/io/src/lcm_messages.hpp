@@ -9,6 +9,7 @@
 #include <string>
 
 #include "obsloc/io/records.hpp"
+#include "obsloc/io/swarm_records.hpp"
 
 #include "obsloc/controller_status_t.hpp"
 #include "obsloc/formation_reference_t.hpp"
@@ -16,6 +17,9 @@
 #include "obsloc/odometry_t.hpp"
 #include "obsloc/range_t.hpp"
 #include "obsloc/relative_estimate_t.hpp"
+#include "obsloc/swarm_command_t.hpp"
+#include "obsloc/swarm_estimate_t.hpp"
+#include "obsloc/swarm_truth_t.hpp"
 #include "obsloc/trial_meta_t.hpp"
 #include "obsloc/velocity_command_t.hpp"
 
@@ -31,6 +35,9 @@ template <> struct MessageOf<EstimateRecord> { using type = relative_estimate_t;
 template <> struct MessageOf<CommandRecord> { using type = velocity_command_t; };
 template <> struct MessageOf<StatusRecord> { using type = controller_status_t; };
 template <> struct MessageOf<ReferenceRecord> { using type = formation_reference_t; };
+template <> struct MessageOf<SwarmEstimateRecord> { using type = swarm_estimate_t; };
+template <> struct MessageOf<SwarmTruthRecord> { using type = swarm_truth_t; };
+template <> struct MessageOf<SwarmCommandRecord> { using type = swarm_command_t; };
 
 // --- Records to messages and back (every value copied as it is) ----------------------------
 trial_meta_t to_message(const RunMeta& r);
@@ -41,6 +48,9 @@ relative_estimate_t to_message(const EstimateRecord& r);
 velocity_command_t to_message(const CommandRecord& r);
 controller_status_t to_message(const StatusRecord& r);
 formation_reference_t to_message(const ReferenceRecord& r);
+swarm_estimate_t to_message(const SwarmEstimateRecord& r);
+swarm_truth_t to_message(const SwarmTruthRecord& r);
+swarm_command_t to_message(const SwarmCommandRecord& r);
 
 RunMeta to_record(const trial_meta_t& m);
 OdometryRecord to_record(const odometry_t& m);
@@ -50,16 +60,23 @@ EstimateRecord to_record(const relative_estimate_t& m);
 CommandRecord to_record(const velocity_command_t& m);
 StatusRecord to_record(const controller_status_t& m);
 ReferenceRecord to_record(const formation_reference_t& m);
+SwarmEstimateRecord to_record(const swarm_estimate_t& m);
+SwarmTruthRecord to_record(const swarm_truth_t& m);
+SwarmCommandRecord to_record(const swarm_command_t& m);
 
 // --- Checking ------------------------------------------------------------------------------
 // "" when the message is usable, otherwise why not (non-finite field, negative range, ...).
-// Every message needs utime >= 0. TRIAL_META and CONTROLLER_STATUS carry nothing to check.
+// Every message needs utime >= 0; a range is between two robots 0 <= from < to < 8 (the
+// pair's readers also require 0-1). TRIAL_META and CONTROLLER_STATUS carry nothing to check.
 std::string invalid_reason(const odometry_t& m);
 std::string invalid_reason(const range_t& m);
 std::string invalid_reason(const velocity_command_t& m);
 std::string invalid_reason(const relative_estimate_t& m);
 std::string invalid_reason(const formation_reference_t& m);
 std::string invalid_reason(const ground_truth_t& m);
+std::string invalid_reason(const swarm_estimate_t& m);
+std::string invalid_reason(const swarm_truth_t& m);
+std::string invalid_reason(const swarm_command_t& m);
 inline std::string invalid_reason(const trial_meta_t&) { return ""; }
 inline std::string invalid_reason(const controller_status_t&) { return ""; }
 

@@ -47,6 +47,9 @@ template void MessageSink::write(const EstimateRecord&, const char*);
 template void MessageSink::write(const CommandRecord&, const char*);
 template void MessageSink::write(const StatusRecord&, const char*);
 template void MessageSink::write(const ReferenceRecord&, const char*);
+template void MessageSink::write(const SwarmEstimateRecord&, const char*);
+template void MessageSink::write(const SwarmTruthRecord&, const char*);
+template void MessageSink::write(const SwarmCommandRecord&, const char*);
 
 void MessageSink::write_bytes(const std::string& channel, std::int64_t utime) {
   const std::vector<std::uint8_t>& data = buffer_;

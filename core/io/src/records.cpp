@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "obsloc/control/task.hpp"
+#include "obsloc/io/channels.hpp"
 
 namespace obsloc {
 
@@ -33,5 +34,17 @@ OdometryRecord odometry_record(std::int64_t utime, int robot, const Measurements
 ReferenceRecord reference_record(std::int64_t utime, const Task& task, double t) {
   return ReferenceRecord{utime, task.reference(t), task.weight()};
 }
+
+namespace channel {
+
+std::string odometry(int robot) {
+  if (robot == 0) return kOdometryI;
+  if (robot == 1) return kOdometryJ;
+  return std::string(kOdometryJ) + std::to_string(robot);
+}
+
+std::string of(const OdometryRecord& r) { return odometry(r.robot); }
+
+}  // namespace channel
 
 }  // namespace obsloc

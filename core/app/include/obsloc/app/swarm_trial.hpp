@@ -1,7 +1,8 @@
 // One closed-loop trial of an M-robot swarm (sim.robots > 2): swarm simulator -> shared
 // ranges -> swarm estimator -> the random baseline of ref. [16], and its metrics per
-// follower and for the swarm (docs/swarm.md). The swarm NMPC and the swarm's LCM messages
-// are not there yet: such a trial runs the random baseline and writes no log.
+// follower and for the swarm (docs/swarm.md), with every message logged (TRIAL_META,
+// SWARM_COMMAND, ODOMETRY_*, RANGE, SWARM_GROUND_TRUTH, SWARM_ESTIMATE; lcmtypes/README.md).
+// The swarm NMPC is not there yet: such a trial runs the random baseline.
 #pragma once
 
 #include <cstdint>
@@ -41,7 +42,8 @@ struct SwarmTrialResult {
 };
 
 // Runs one swarm trial (config.sim.robots > 2). Throws std::invalid_argument for what the
-// swarm cannot do yet (the NMPC, a log, the sensor faults) and for a bad set-up.
+// swarm cannot do yet (the NMPC, the sensor faults) and for a bad set-up; std::runtime_error
+// on I/O failure (the log is then left as .part).
 SwarmTrialResult run_swarm_trial(const LoadedConfig& config, const TrialSpec& spec);
 
 // The JSON object of `obsloc sim --robots M --json` (M > 2).
