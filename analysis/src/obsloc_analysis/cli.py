@@ -7,6 +7,11 @@ support are skipped with a one-line message on stderr); 1 when some logs of a di
 were unreadable or a figure failed (the rest is still plotted); 2 for an unusable input
 (an unreadable log, a directory without logs, a missing --trial), with a message naming
 the file.
+
+A swarm input (sim.robots > 2: a swarm log, a swarm campaign directory or a directory of
+swarm logs, told apart by their channels) gets the swarm figures and report
+(swarm_plot.py); a swarm log is read whole or refused (exit 2). A directory mixing
+two-robot and swarm logs is refused (exit 2).
 """
 
 from __future__ import annotations
@@ -104,9 +109,17 @@ def main(argv: Optional[List[str]] = None) -> int:
 
 
 def _plot(args) -> int:
-    from . import logs, plot
+    from . import logs, plot, swarm_logs
 
     formats = [f.strip() for f in args.format.split(",") if f.strip()]
+    kind, swarm_files, pair_files = swarm_logs.input_kind(args.input)
+    if kind == "mixed":
+        _say(f"error: {args.input}: holds both two-robot logs ({len(pair_files)}, e.g. "
+             f"{pair_files[0].name}) and swarm logs ({len(swarm_files)}, e.g. "
+             f"{swarm_files[0].name}); plot them from separate directories")
+        return 2
+    if kind == "swarm":
+        return _plot_swarm(args, formats)
     try:
         ds = logs.load(args.input, jobs=args.jobs)
     except logs.LogError as e:
@@ -140,6 +153,55 @@ def _plot(args) -> int:
         example = (f"; the first: {where} {first.get('key')}: recomputed {show(first.get('ours'))}, "
                    f"{chk.get('against')} {show(first.get('reference'))}" if first else "")
         _say(f"warning: recomputed metrics differ from {chk.get('against')}: "
+             f"{len(chk.get('mismatches', []))} values, "
+             f"{len(chk.get('aggregate_mismatches', []))} aggregates{example} (see report.md)")
+    if chk.get("missing_logs"):
+        _say(f"warning: {len(chk['missing_logs'])} trial(s) of {chk.get('against')} have no "
+             f"readable log: {', '.join(chk['missing_logs'])}")
+    if ds.unreadable:
+        _say(f"error: {len(ds.unreadable)} unreadable log(s) skipped: "
+             + "; ".join(ds.unreadable))
+    return 1 if (ds.unreadable or res.failed) else 0
+
+
+def _plot_swarm(args, formats) -> int:
+    """obsloc-plot for a swarm log, campaign or directory of swarm logs (swarm_plot.py)."""
+    from . import logs, plot, swarm_logs, swarm_plot
+
+    only = [n for n in args.only.split(",") if n.strip()] if args.only else None
+    try:
+        ds = swarm_logs.load_swarm(args.input, jobs=args.jobs)
+    except logs.LogError as e:
+        _say(f"error: {e}")
+        return 2
+    unknown = swarm_plot.unknown(ds, only or [])
+    if unknown:
+        _say(f"error: unknown figure(s) {', '.join(unknown)} for this swarm input; known: "
+             f"{', '.join(swarm_plot.figure_names(ds))} (or a prefix, with or without "
+             "'swarm_': states, errors, world, convergence)")
+        return 2
+    try:
+        res = swarm_plot.plot(ds, args.out, args.trial, formats, only)
+    except plot.TrialKError as e:
+        _say(f"error: {e}")
+        return 2
+    except OSError as e:
+        _say(f"error: {e.filename or ''}: {e.strerror or e}")
+        return 2
+    for s in res.skipped:
+        _say(s)
+    for s in res.failed:
+        _say(f"error: {s}")
+    n_fig = sum(1 for p in res.written if p.endswith(".png"))
+    print(f"{PROG}: {n_fig} swarm figures, report.md and report.json in {res.out_dir}")
+    chk = res.report.get("check", {})
+    if chk.get("ok") is False:
+        first = (chk.get("mismatches") or chk.get("aggregate_mismatches") or [{}])[0]
+        where = first.get("trial") or first.get("controller")
+        show = lambda v: "empty or nan" if v is None else v  # noqa: E731 - nan is null in JSON
+        example = (f"; the first: {where} {first.get('key')}: recomputed {show(first.get('ours'))}, "
+                   f"{chk.get('against')} {show(first.get('reference'))}" if first else "")
+        _say(f"warning: recomputed swarm metrics differ from {chk.get('against')}: "
              f"{len(chk.get('mismatches', []))} values, "
              f"{len(chk.get('aggregate_mismatches', []))} aggregates{example} (see report.md)")
     if chk.get("missing_logs"):
