@@ -11,7 +11,9 @@
 #include <stdexcept>
 
 #include "lcm_messages.hpp"
+#include "obsloc/app/swarm_replay.hpp"
 #include "obsloc/app/swarm_trial.hpp"
+#include "obsloc/io/swarm_flight_log.hpp"
 #include "obsloc/io/channels.hpp"
 #include "obsloc/io/event_log.hpp"
 #include "obsloc/control/random_controller.hpp"
@@ -275,6 +277,28 @@ TEST(Swarm, LogHoldsEveryRobotsMessagesAndTheTrialsEstimates) {
   EXPECT_EQ(invalid_reason(back), "follower id not in 1..7");
   range_t self = to_message(RangeRecord{0, 2, 2, 1.0});
   EXPECT_EQ(invalid_reason(self), "range not between two robots 0..7");
+}
+
+// Replaying a swarm trial's log gives the trial's results bit for bit (the same estimates at
+// every step: the metrics depend on all of them).
+TEST(Swarm, ReplayOfALogEqualsTheInProcessTrial) {
+  for (const char* kind : {"joint", "star"}) {
+    const LoadedConfig cfg = swarm_config(4, "all", kind, 10.0);
+    TrialSpec spec;
+    spec.seed = 21;
+    spec.log_path = testing::TempDir() + "swarm_replay_" + kind + ".lcmlog";
+    const SwarmTrialResult trial = run_swarm_trial(cfg, spec);
+    ASSERT_TRUE(is_swarm_lcm_log(spec.log_path));
+    const SwarmFlightLog log = read_swarm_lcm_log(spec.log_path);
+    EXPECT_EQ(log.robots, 4);
+    EXPECT_EQ(log.samples.size(), 1001u);
+    const SwarmReplayOutput out = run_swarm_replay(log, cfg, testing::TempDir() + "swarm_replayed.lcmlog");
+    ASSERT_TRUE(out.result);
+    auto strip = [](nlohmann::ordered_json j) { j.erase("wall_s"); return j; };
+    EXPECT_EQ(strip(to_json(*out.result)), strip(to_json(trial))) << kind;
+    // A config for another swarm size is refused, naming both.
+    EXPECT_THROW(run_swarm_replay(log, swarm_config(5, "all", kind, 10.0), ""), std::invalid_argument);
+  }
 }
 
 // Over fixed seeds, with every pair sharing the slots: the joint estimator, which fuses the

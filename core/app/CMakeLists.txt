@@ -8,6 +8,8 @@ add_library(obsloc_app STATIC
   src/live_nodes.cpp
   src/replay.cpp
   src/run_meta.cpp
+  src/swarm_replay.cpp
+  src/swarm_tally.cpp
   src/swarm_trial.cpp
   src/trial.cpp
   src/trial_tally.cpp)

@@ -7,6 +7,8 @@
 #include "live_util.hpp"
 #include "obsloc/io/flight_log.hpp"
 #include "obsloc/app/replay.hpp"
+#include "obsloc/app/swarm_replay.hpp"
+#include "obsloc/io/swarm_flight_log.hpp"
 #include "obsloc/app/trial.hpp"
 
 namespace obsloc::tools {
@@ -44,7 +46,37 @@ void print_read_warnings(const std::string& cmd, const FlightLog& log) {
 
 }  // namespace
 
+// A swarm's LCM log (sim.robots > 2): the swarm estimator over it.
+int run_swarm_replay_cmd(const ReplayCmdOptions& o) {
+  const SwarmFlightLog log = read_swarm_lcm_log(o.file);
+  std::string config_source;
+  const LoadedConfig cfg = replay_config(log.meta, log.source, o.config, &config_source);
+  if (!o.whatif.empty()) {
+    throw std::invalid_argument("--controller-what-if: no controller plans a swarm yet");
+  }
+  namespace fs = std::filesystem;
+  const fs::path dir = o.out.empty() ? fs::path("replay-" + fs::path(o.file).filename().string())
+                                     : fs::path(o.out);
+  fs::create_directories(dir);
+  const std::string log_path = (dir / "replay.lcm").string();
+  SwarmReplayOutput r = run_swarm_replay(log, cfg, log_path);
+  r.report["config"] = config_source;
+  r.report["log"] = log_path;
+  if (r.result) {
+    const auto metrics = to_json(*r.result);
+    write_json_file(dir / "metrics.json", metrics);
+    r.report["metrics"] = (dir / "metrics.json").string();
+    std::cout << metrics.dump() << "\n";
+  }
+  write_json_file(dir / "replay.json", r.report);
+  for (const auto& w : log.stats.warnings) log_line("obsloc replay: warning: " + w);
+  log_line(fmt::format("obsloc replay: swarm of {} robots, {} samples, {} estimates -> {}", log.robots,
+                       log.samples.size(), r.estimates.size(), dir.string()));
+  return 0;
+}
+
 int run_replay(const ReplayCmdOptions& o) {
+  if (is_lcm_log(o.file) && is_swarm_lcm_log(o.file)) return run_swarm_replay_cmd(o);
   CsvReadOptions csv;
   csv.skip_invalid = o.skip_invalid;
   const FlightLog log = read_flight_log(o.file, csv);

@@ -8,6 +8,7 @@
 
 #include "obsloc/app/controller_factory.hpp"
 #include "obsloc/app/run_meta.hpp"
+#include "obsloc/app/sample_clock.hpp"
 #include "obsloc/app/trial_tally.hpp"
 #include "obsloc/control/task.hpp"
 #include "obsloc/estimation/estimator_runner.hpp"
@@ -19,32 +20,7 @@ namespace obsloc {
 namespace {
 
 
-// Sample times (s) from utimes: k * dt on the trial grid (as run_trial), else us / 1e6.
-class Clock {
- public:
-  Clock(const std::vector<std::int64_t>& utimes, std::int64_t utime0, double dt)
-      : utime0_(utime0), dt_(dt) {
-    on_grid_ = dt > 0.0;
-    for (std::int64_t u : utimes) {
-      if (!on_grid_) break;
-      const std::int64_t k = step(u);
-      on_grid_ = step_utime(k, dt) == u - utime0;
-    }
-  }
-  std::int64_t step(std::int64_t utime) const {
-    return std::llround(static_cast<double>(utime - utime0_) / (dt_ * 1e6));
-  }
-  double time(std::int64_t utime) const {
-    return on_grid_ ? static_cast<double>(step(utime)) * dt_
-                    : static_cast<double>(utime - utime0_) / 1e6;
-  }
-  bool on_grid() const { return on_grid_; }
-
- private:
-  std::int64_t utime0_;
-  double dt_;
-  bool on_grid_ = false;
-};
+using Clock = SampleClock;
 
 std::vector<std::int64_t> sample_utimes(const FlightLog& log) {
   std::vector<std::int64_t> u;
@@ -69,13 +45,18 @@ struct SolveSummary {
 
 LoadedConfig replay_config(const FlightLog& log, const std::optional<std::string>& config_path,
                            std::string* source) {
+  return replay_config(log.meta, log.source, config_path, source);
+}
+
+LoadedConfig replay_config(const std::optional<RunMeta>& meta, const std::string& file,
+                           const std::optional<std::string>& config_path, std::string* source) {
   if (config_path) {
     if (source) *source = *config_path;
     return load_config(*config_path);
   }
-  if (log.meta && !log.meta->config_yaml.empty()) {
+  if (meta && !meta->config_yaml.empty()) {
     if (source) *source = "TRIAL_META";
-    return load_config_text(log.meta->config_yaml, log.source + " (TRIAL_META config)");
+    return load_config_text(meta->config_yaml, file + " (TRIAL_META config)");
   }
   if (source) *source = "default";
   return load_config(std::nullopt);

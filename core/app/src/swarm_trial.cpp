@@ -4,12 +4,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <stdexcept>
 
-#include <Eigen/Cholesky>
-
 #include "obsloc/app/run_meta.hpp"
+#include "obsloc/app/swarm_tally.hpp"
 #include "obsloc/control/swarm_random_controller.hpp"
 #include "obsloc/estimation/joint_swarm_estimator.hpp"
 #include "obsloc/estimation/swarm_estimator.hpp"
@@ -21,17 +19,6 @@
 #include "obsloc/sim/swarm_simulator.hpp"
 
 namespace obsloc {
-namespace {
-
-double min_pair_distance(const std::vector<Pose>& poses) {
-  double d = std::numeric_limits<double>::infinity();
-  for (std::size_t a = 0; a < poses.size(); ++a)
-    for (std::size_t b = a + 1; b < poses.size(); ++b)
-      d = std::min(d, std::hypot(poses[b].x - poses[a].x, poses[b].y - poses[a].y));
-  return d;
-}
-
-}  // namespace
 
 SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
   const auto wall_start = std::chrono::steady_clock::now();
@@ -54,10 +41,7 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
   MessageSink sink(spec.log_path, spec.lcm_url);
   sink.write(run_meta("random", spec.seed, spec.trial_index, loaded));
 
-  const auto n_followers = static_cast<std::size_t>(M - 1);
-  std::vector<double> times;
-  std::vector<std::vector<Eigen::Vector3d>> errors(n_followers);
-  std::vector<std::vector<double>> nees(n_followers);
+  SwarmTally tally(cfg, M);
   SwarmTrialResult r;
   r.controller = "random";
   r.estimator = estimator->name();
@@ -65,21 +49,16 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
   r.seed = spec.seed;
   r.trial_index = spec.trial_index;
   r.robots = M;
-  r.min_distance = min_pair_distance(sim.poses());
 
   auto record = [&](std::int64_t step) {
     const std::int64_t utime = step_utime(step, dt);
     sink.write(swarm_truth_record(utime, sim));
     sink.write(swarm_estimate_record(utime, *estimator));
-    times.push_back(static_cast<double>(step) * dt);
     for (int k = 1; k < M; ++k) {
-      Eigen::Vector3d e = estimator->state(k) - sim.relative_truth(k);
-      e[2] = wrap_angle(e[2]);
-      const auto kk = static_cast<std::size_t>(k - 1);
-      errors[kk].push_back(e);
-      nees[kk].push_back(e.dot(estimator->covariance(k).ldlt().solve(e)));
+      tally.estimate(static_cast<double>(step) * dt, k, estimator->state(k), estimator->covariance(k),
+                     sim.relative_truth(k));
     }
-    r.min_distance = std::min(r.min_distance, min_pair_distance(sim.poses()));
+    tally.poses(sim.poses());
   };
   record(0);
   for (std::int64_t k = 0; k < steps; ++k) {
@@ -101,36 +80,7 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
   }
   sink.finish();
 
-  const double t_end = times.back();
-  double sq[3] = {0.0, 0.0, 0.0};
-  r.converged = true;
-  for (int k = 1; k < M; ++k) {
-    const auto kk = static_cast<std::size_t>(k - 1);
-    FollowerResult f;
-    f.robot = k;
-    f.metrics = compute_metrics(times, errors[kk], cfg.metrics);
-    if (f.metrics.converged_all()) {
-      f.t_conv = std::max({*f.metrics.axis[0].t_conv, *f.metrics.axis[1].t_conv,
-                           *f.metrics.axis[2].t_conv});
-    }
-    double n_sum = 0.0;
-    long n = 0;
-    for (std::size_t s = 0; s < times.size(); ++s) {
-      if (times[s] > t_end - cfg.metrics.last_window) {
-        n_sum += nees[kk][s];
-        ++n;
-      }
-    }
-    f.nees_mean = n > 0 ? n_sum / static_cast<double>(n) : 0.0;
-    for (int a = 0; a < 3; ++a) sq[a] += f.metrics.axis[static_cast<std::size_t>(a)].rmse_last *
-                                         f.metrics.axis[static_cast<std::size_t>(a)].rmse_last;
-    r.converged = r.converged && f.t_conv.has_value();
-    if (f.t_conv) r.t_conv_slowest = std::max(r.t_conv_slowest.value_or(0.0), *f.t_conv);
-    r.nees_mean += f.nees_mean / static_cast<double>(M - 1);
-    r.followers.push_back(f);
-  }
-  if (!r.converged) r.t_conv_slowest.reset();
-  for (int a = 0; a < 3; ++a) r.rmse_pooled[a] = std::sqrt(sq[a] / static_cast<double>(M - 1));
+  tally.fill(r);
   if (const auto* joint = dynamic_cast<const JointSwarmEstimator*>(estimator.get())) {
     r.reseeds = joint->reseeds();
   }

@@ -267,7 +267,7 @@ ReferenceRecord to_record(const formation_reference_t& m) {
 
 std::string invalid_reason(const odometry_t& m) {
   if (auto r = check_utime(m.utime); !r.empty()) return r;
-  if (m.robot != 0 && m.robot != 1) return "robot is neither 0 (i) nor 1 (j)";
+  if (m.robot < 0 || m.robot >= kMaxRobots) return "robot id not in 0..7";
   if (!finite(m.vx) || !finite(m.vy)) return "non-finite velocity";
   if (!finite(m.yaw_rate)) return "non-finite yaw rate";
   if (!finite(m.height)) return "non-finite height";

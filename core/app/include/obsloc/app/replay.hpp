@@ -50,5 +50,8 @@ std::optional<TrialResult> evaluate_estimates(const FlightLog& log,
 // TRIAL_META config, else the default. `source` says which.
 LoadedConfig replay_config(const FlightLog& log, const std::optional<std::string>& config_path,
                            std::string* source = nullptr);
+// The same from a recording's TRIAL_META (if any); `file` names the recording in messages.
+LoadedConfig replay_config(const std::optional<RunMeta>& meta, const std::string& file,
+                           const std::optional<std::string>& config_path, std::string* source = nullptr);
 
 }  // namespace obsloc

@@ -1,0 +1,31 @@
+// Replay of a swarm's recording (sim.robots > 2): the swarm estimator over every robot's
+// logged odometry and ranges, writing a log of its estimates (SWARM_ESTIMATE) and, when the
+// recording has SWARM_GROUND_TRUTH, the metrics of `obsloc sim --robots M --json`.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "obsloc/app/swarm_trial.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/io/swarm_flight_log.hpp"
+
+namespace obsloc {
+
+struct SwarmReplayOutput {
+  std::vector<SwarmEstimateRecord> estimates;  // one per sample
+  std::optional<SwarmTrialResult> result;      // when the recording has ground truth
+  nlohmann::ordered_json report;
+};
+
+// Each sample predicts from the previous one with every robot's velocities (a robot without
+// odometry there holds its last; sub-steps of at most trial.dt), then fuses its ranges in log
+// order. `config` must have sim.robots equal to the log's robot count. Throws
+// std::invalid_argument for a mismatch, std::runtime_error on I/O failure.
+SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig& config,
+                                   const std::string& log_path);
+
+}  // namespace obsloc

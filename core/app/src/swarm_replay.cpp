@@ -1,0 +1,107 @@
+// The swarm estimator over a recorded swarm flight.
+#include "obsloc/app/swarm_replay.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "obsloc/app/run_meta.hpp"
+#include "obsloc/app/sample_clock.hpp"
+#include "obsloc/app/swarm_tally.hpp"
+#include "obsloc/estimation/joint_swarm_estimator.hpp"
+#include "obsloc/io/message_sink.hpp"
+
+namespace obsloc {
+
+SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig& loaded,
+                                   const std::string& log_path) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  const Config& cfg = loaded.config;
+  const int M = log.robots;
+  if (cfg.sim.robots != M) {
+    throw std::invalid_argument(log.source + ": " + std::to_string(M) + " robots, but the configuration has sim.robots = " +
+                                std::to_string(cfg.sim.robots));
+  }
+  const double dt = cfg.trial.dt;
+  const auto estimator = make_swarm_estimator(cfg.estimator.swarm, M, cfg.estimator, cfg.ekf);
+  MessageSink sink(log_path, "");
+  const std::int64_t utime0 = log.samples.empty() ? 0 : log.samples.front().utime;
+  sink.write(run_meta(log.meta ? log.meta->controller : "replay",
+                      log.meta ? static_cast<std::uint64_t>(log.meta->seed) : 0,
+                      log.meta ? log.meta->trial : -1, loaded, utime0));
+  std::vector<std::int64_t> utimes;
+  for (const auto& s : log.samples) utimes.push_back(s.utime);
+  const SampleClock clock(utimes, utime0, dt);
+  const std::int64_t step_us = step_utime(1, dt);
+
+  SwarmReplayOutput out;
+  SwarmTally tally(cfg, M);
+  std::vector<BodyVelocity> velocity(static_cast<std::size_t>(M), BodyVelocity::Zero());
+  std::vector<double> height(static_cast<std::size_t>(M), 0.0);
+  long ranges = 0, substeps = 0;
+  for (std::size_t n = 0; n < log.samples.size(); ++n) {
+    const SwarmFlightSample& s = log.samples[n];
+    for (std::size_t r = 0; r < s.odometry.size(); ++r) {
+      if (!s.odometry[r]) continue;
+      velocity[r] = BodyVelocity(s.odometry[r]->vx, s.odometry[r]->vy, s.odometry[r]->yaw_rate);
+      height[r] = s.odometry[r]->height;
+    }
+    if (n > 0) {
+      const std::int64_t interval = s.utime - log.samples[n - 1].utime;
+      if (interval == step_us) {  // on the grid: the trial's own dt, bit for bit
+        estimator->predict(velocity, dt);
+        ++substeps;
+      } else {
+        const auto parts = std::max<std::int64_t>(1, (interval + step_us - 1) / step_us);
+        const double sub = static_cast<double>(interval) / 1e6 / static_cast<double>(parts);
+        for (std::int64_t p = 0; p < parts; ++p) estimator->predict(velocity, sub);
+        substeps += parts;
+      }
+    }
+    for (const RangeRecord& r : s.ranges) {
+      estimator->update(RobotPair{r.from_robot, r.to_robot}, r.range, height);
+      ++ranges;
+    }
+    out.estimates.push_back(swarm_estimate_record(s.utime, *estimator));
+    sink.write(out.estimates.back());
+    if (s.truth && static_cast<int>(s.truth->relative.size()) == M - 1) {
+      for (int k = 1; k < M; ++k) {
+        tally.estimate(clock.time(s.utime), k, estimator->state(k), estimator->covariance(k),
+                       s.truth->relative[static_cast<std::size_t>(k - 1)]);
+      }
+      tally.poses(s.truth->poses);
+    }
+  }
+  sink.finish();
+
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  if (!tally.empty()) {
+    SwarmTrialResult r;
+    r.controller = log.meta ? log.meta->controller : "replay";
+    r.estimator = estimator->name();
+    r.range_pairs = cfg.sim.range_pairs;
+    r.seed = log.meta ? static_cast<std::uint64_t>(log.meta->seed) : 0;
+    r.trial_index = log.meta ? log.meta->trial : -1;
+    r.robots = M;
+    r.ranges = ranges;
+    if (const auto* joint = dynamic_cast<const JointSwarmEstimator*>(estimator.get())) r.reseeds = joint->reseeds();
+    tally.fill(r);
+    r.wall_s = wall_s;
+    out.result = r;
+  }
+  auto& rep = out.report;
+  rep["source"] = log.source;
+  rep["input"] = log.stats.to_json();
+  rep["robots"] = M;
+  rep["samples"] = log.samples.size();
+  rep["estimates"] = out.estimates.size();
+  rep["ranges"] = ranges;
+  rep["prediction_substeps"] = substeps;
+  rep["ground_truth"] = log.has_truth();
+  rep["on_step_grid"] = clock.on_grid();
+  rep["estimator"] = estimator->name();
+  rep["wall_s"] = wall_s;
+  return out;
+}
+
+}  // namespace obsloc
