@@ -22,6 +22,12 @@ option(OBSLOC_FUZZ "Build the libFuzzer targets in tests/fuzz (clang; see tools/
 if(OBSLOC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # Under ASan, Eigen switches to its own aligned allocator; libceres (built without ASan)
+  # frees with std::free. An out-of-line Eigen::internal::aligned_malloc of obsloc's objects
+  # (any dynamic-size matrix) then serves libceres's calls too, and its blocks are freed
+  # wrongly ("attempting free on address which was not malloc()-ed"). malloc is 16-byte
+  # aligned here, ASan's too: keep Eigen on it, as libceres is.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 if(OBSLOC_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
