@@ -17,6 +17,44 @@ target_include_directories(obsloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/core/control
 target_link_libraries(obsloc_tests PRIVATE Ceres::ceres obsloc_lcmtypes)
 add_dependencies(obsloc_tests obsloc)
 gtest_discover_tests(obsloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+# LABELS statistical: claims about numbers over many or long closed-loop trials (convergence
+# counts over fixed seeds, NEES, quantiles, RMSE). Every ctest runs them; the sanitizer run
+# (tools/scripts/test-sanitize.sh) leaves them out, because the other tests run the same code:
+# with them left out, gcov counts no line of core/ or tools/ fewer (per template instance).
+# The bank's restart is then run by BiasEkf.TheBankWithBiasStatesConvergesUnderOdometryBiases.
+set(OBSLOC_STATISTICAL_TESTS
+  Nmpc.ShiftedStatesKeepTheSingleIterationFromParkingInACorner
+  Nmpc.FlownObservabilityBeatsTheRandomBaseline
+  Nmpc.SafeDistanceHoldsFromAStartPointTwoMetresApart
+  Nmpc.APairOutsideThePositionBoxFliesBackIntoIt
+  Nmpc.CommandsDoNotAlternateBetweenControlSteps
+  FusionHorizon.TwoHundredMillisecondDelaysConvergeOnAFusionHorizon
+  EkfBank.DefaultRestartRescuesACampaignTrialLostWithoutIt
+  EkfBank.RestartsWhenTheInnovationsSayItIsLostAndConvergesAgain
+  EkfBank.RestartsAfterTheGateLocksItOut
+  EkfBank.DoesNotRestartOnConsistentData
+  EkfBank.ConvergesFromTheZeroPriorOverSeeds
+  EkfBank.GatedRangesOfAnNlosBurstDoNotRestartIt
+  Ekf.NeesOverFiftySeededRunsIsInsideTheChiSquareBand
+  Ekf.CovarianceStaysSymmetricPositiveDefiniteOverLongRuns
+  BiasEkf.EstimatesWhatTheOdometryBiasesAddToTheRelativeMotion
+  Swarm.JointBeatsStarFiltersOnTheSameAllPairsSchedule
+  Swarm.JointBeatsStarFiltersOnTheSameAllPairsSchedule
+  Faults/ModerateFault.EstimatorStillConverges/*)  # every configuration
+# The discovered names exist only when ctest reads the tests file, so the labels are set there:
+# a script run after it, over the list it defines (obsloc_tests_TESTS).
+list(TRANSFORM OBSLOC_STATISTICAL_TESTS REPLACE "([.])" "\\\\\\1")
+list(TRANSFORM OBSLOC_STATISTICAL_TESTS REPLACE "[*]$" ".*")
+list(JOIN OBSLOC_STATISTICAL_TESTS "|" OBSLOC_STATISTICAL_RX)
+file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/obsloc_tests_labels.cmake @ONLY CONTENT [=[
+foreach(test IN LISTS obsloc_tests_TESTS)
+  if(test MATCHES [[^(@OBSLOC_STATISTICAL_RX@)$]])
+    set_tests_properties("${test}" PROPERTIES LABELS statistical)
+  endif()
+endforeach()
+]=])
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES
+  ${CMAKE_CURRENT_BINARY_DIR}/obsloc_tests_labels.cmake)
 
 # The Python suites (analysis, CLI end-to-end) run with the project venv's pytest.
 set(OBSLOC_PYTEST ${OBSLOC_VENV}/bin/python -m pytest -q -p no:cacheprovider)
