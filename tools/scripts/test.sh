@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # All the tests on a fresh machine: set up, build, then
 #   1. every GoogleTest and pytest suite through ctest (Release build, build/);
-#   2. the GoogleTest suite under ASan + UBSan (tools/scripts/test-sanitize.sh, build-asan/);
-#   3. the libFuzzer targets from their seed corpus, 60 s in all (tools/scripts/fuzz.sh, build-fuzz/);
+#   2. the GoogleTest suite under ASan + UBSan but its statistical tests, whose code the others
+#      run too (tools/scripts/test-sanitize.sh, build-asan/);
+#   3. the libFuzzer targets from their seed corpus, 60 s in all, side by side (30 s on 2 cores;
+#      tools/scripts/fuzz.sh, build-fuzz/);
 #   4. cppcheck on core/ (tools/scripts/cppcheck.sh).
 # OBSLOC_TEST_QUICK=1: step 1 only. OBSLOC_FUZZ_SECONDS=n: the fuzzing budget (default 60).
 set -euo pipefail
