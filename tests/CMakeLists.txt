@@ -39,7 +39,6 @@ set(OBSLOC_STATISTICAL_TESTS
   Ekf.CovarianceStaysSymmetricPositiveDefiniteOverLongRuns
   BiasEkf.EstimatesWhatTheOdometryBiasesAddToTheRelativeMotion
   Swarm.JointBeatsStarFiltersOnTheSameAllPairsSchedule
-  Swarm.JointBeatsStarFiltersOnTheSameAllPairsSchedule
   Faults/ModerateFault.EstimatorStillConverges/*)  # every configuration
 # The discovered names exist only when ctest reads the tests file, so the labels are set there:
 # a script run after it, over the list it defines (obsloc_tests_TESTS).
