@@ -16,19 +16,18 @@ JointSwarmEstimator::JointSwarmEstimator(int robots, const EstimatorParams& esti
     : ekf_(ekf),
       star_(robots, estimator, ekf),
       joined_(static_cast<std::size_t>(robots), false),
-      joined_restarts_(static_cast<std::size_t>(robots), 0) {
+      joined_restarts_(static_cast<std::size_t>(robots), 0),
+      X_(Eigen::VectorXd::Zero(3 * (robots - 1))),
+      P_(Eigen::MatrixXd::Zero(3 * (robots - 1), 3 * (robots - 1))),
+      A_(Eigen::MatrixXd::Zero(3 * (robots - 1), 3 * (robots - 1))),
+      G_(Eigen::MatrixXd::Zero(3 * (robots - 1), 3 * robots)),
+      Qw_(Eigen::MatrixXd::Zero(3 * robots, 3 * robots)) {
   joined_[0] = true;
-  const Eigen::Index n = 3 * (robots - 1);
-  X_ = Eigen::VectorXd::Zero(n);
-  P_ = Eigen::MatrixXd::Zero(n, n);
   for (int k = 1; k < robots; ++k) {
     X_.segment<3>(block(k)) = ekf.initial_state;
     P_.block<3, 3>(block(k), block(k)) = ekf.P0_diag.asDiagonal();
   }
-  A_ = Eigen::MatrixXd::Zero(n, n);
-  G_ = Eigen::MatrixXd::Zero(n, 3 * robots);
   const double qv = ekf.velocity_std * ekf.velocity_std, qr = ekf.yaw_rate_std * ekf.yaw_rate_std;
-  Qw_ = Eigen::VectorXd(3 * robots).asDiagonal();
   for (int r = 0; r < robots; ++r) Qw_.diagonal().segment<3>(3 * r) << qv, qv, qr;
 }
 
