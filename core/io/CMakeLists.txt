@@ -7,6 +7,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${OBSLOC_DEFAULT_
 configure_file(src/default_config.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp @ONLY)
 add_library(obsloc_io STATIC
   src/config.cpp
+  src/csv_cells.cpp
   src/event_log.cpp
   src/flight_log.cpp
   src/lcm_bus.cpp

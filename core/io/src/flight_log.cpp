@@ -2,7 +2,6 @@
 #include "obsloc/io/flight_log.hpp"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -13,7 +12,7 @@
 
 #include <fmt/format.h>
 
-#include "obsloc/estimation/estimator.hpp"
+#include "csv_cells.hpp"
 #include "obsloc/io/event_log.hpp"
 #include "lcm_messages.hpp"
 #include "obsloc/io/channels.hpp"
@@ -35,45 +34,10 @@ bool is_required(Col c) {
          c == Col::kRange;
 }
 
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t");
-  if (b == std::string::npos) return "";
-  const auto e = s.find_last_not_of(" \t");
-  return s.substr(b, e - b + 1);
-}
-
-std::vector<std::string> split_commas(const std::string& line) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  while (true) {
-    const auto comma = line.find(',', start);
-    if (comma == std::string::npos) {
-      out.push_back(trim(line.substr(start)));
-      break;
-    }
-    out.push_back(trim(line.substr(start, comma - start)));
-    start = comma + 1;
-  }
-  return out;
-}
-
-// A cell's number: nullopt if empty; throws std::invalid_argument("not a number") otherwise.
-std::optional<double> parse_cell(const std::string& cell) {
-  if (cell.empty()) return std::nullopt;
-  const char* b = cell.data();
-  const char* e = cell.data() + cell.size();
-  if (*b == '+') ++b;
-  double v = 0.0;
-  const auto r = std::from_chars(b, e, v);
-  if (r.ec == std::errc::result_out_of_range && r.ptr == e) {
-    // Overflow (-> +-inf, rejected later) or underflow (-> 0 or a subnormal): strtod says which.
-    return std::strtod(std::string(b, e).c_str(), nullptr);
-  }
-  if (r.ec != std::errc() || r.ptr != e) throw std::invalid_argument("not a number");
-  return v;
-}
-
-std::string fmt_double(double v) { return fmt::format("{}", v); }
+using csv::parse_number;
+using csv::split_fields;
+using csv::trim;
+std::string fmt_double(double v) { return csv::shortest(v); }
 
 }  // namespace
 
@@ -286,7 +250,7 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
     if (!line.empty() && line.back() == '\r') line.pop_back();
     const std::string stripped = trim(line);
     if (stripped.empty() || stripped[0] == '#') continue;
-    const std::vector<std::string> fields = split_commas(line);
+    const std::vector<std::string> fields = split_fields(line);
 
     if (!have_header) {
       have_header = true;
@@ -361,7 +325,7 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
       if (index[c] < 0) return std::nullopt;
       std::optional<double> v;
       try {
-        v = parse_cell(fields[static_cast<std::size_t>(index[c])]);
+        v = parse_number(fields[static_cast<std::size_t>(index[c])]);
       } catch (const std::invalid_argument&) {
         bad_cell(c, "not a number");
         return std::nullopt;
@@ -382,33 +346,18 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
     // Time: required, finite, strictly increasing (after rounding to microseconds).
     const int tc = static_cast<int>(Col::kT);
     const std::string& t_cell = fields[static_cast<std::size_t>(index[tc])];
-    std::optional<double> t;
-    std::string t_problem;
-    try {
-      t = parse_cell(t_cell);
-      if (!t) t_problem = "missing time";
-      else if (!std::isfinite(*t)) t_problem = "time must be finite";
-      else if (std::abs(*t) > 1e12) t_problem = "time out of range (|t| > 1e12 s)";
-    } catch (const std::invalid_argument&) {
-      t_problem = "not a number";
-    }
-    if (!t_problem.empty()) {
-      bad_row(t_problem, cell_msg(tc, t_problem));
+    const csv::TimeCell t = csv::read_time(t_cell);
+    if (!t.problem.empty()) {
+      bad_row(t.problem, cell_msg(tc, t.problem));
       continue;
     }
-    const std::int64_t utime = std::llround(*t * 1e6);
-    if (!log.samples.empty() && utime <= prev_utime) {
-      const std::string reason = "non-monotonic time";
-      bad_row(reason, cell_msg(tc, fmt::format("{}: not after {} (line {})", reason, prev_t,
-                                               prev_line)));
-      continue;
-    }
-    if (!log.samples.empty() && utime - prev_utime > kMaxPredictionIntervalUs) {
-      const std::string reason = "time jump";
-      bad_row(reason, cell_msg(tc, fmt::format("{}: {} s after {} (line {}), more than 3600 s",
-                                               reason, (utime - prev_utime) / 1'000'000, prev_t,
-                                               prev_line)));
-      continue;
+    const std::int64_t utime = t.utime;
+    if (!log.samples.empty()) {
+      const csv::TimeOrder order = csv::time_order(utime, prev_utime, prev_t, prev_line);
+      if (!order.reason.empty()) {
+        bad_row(order.reason, cell_msg(tc, order.detail));
+        continue;
+      }
     }
 
     FlightSample s;

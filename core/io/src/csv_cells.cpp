@@ -1,0 +1,84 @@
+// Splitting flight-CSV lines and converting their number cells.
+#include "csv_cells.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <cstdlib>
+#include <stdexcept>
+#include <system_error>
+
+#include <fmt/format.h>
+
+#include "obsloc/estimation/estimator.hpp"
+
+namespace obsloc::csv {
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t");
+  if (b == std::string::npos) return "";
+  const auto e = s.find_last_not_of(" \t");
+  return s.substr(b, e - b + 1);
+}
+
+std::vector<std::string> split_fields(const std::string& line) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (true) {
+    const auto comma = line.find(',', start);
+    if (comma == std::string::npos) {
+      out.push_back(trim(line.substr(start)));
+      break;
+    }
+    out.push_back(trim(line.substr(start, comma - start)));
+    start = comma + 1;
+  }
+  return out;
+}
+
+std::optional<double> parse_number(const std::string& cell) {
+  if (cell.empty()) return std::nullopt;
+  const char* b = cell.data();
+  const char* e = cell.data() + cell.size();
+  if (*b == '+') ++b;
+  double v = 0.0;
+  const auto r = std::from_chars(b, e, v);
+  if (r.ec == std::errc::result_out_of_range && r.ptr == e) {
+    // Overflow (-> +-inf, rejected later) or underflow (-> 0 or a subnormal): strtod says which.
+    return std::strtod(std::string(b, e).c_str(), nullptr);
+  }
+  if (r.ec != std::errc() || r.ptr != e) throw std::invalid_argument("not a number");
+  return v;
+}
+
+TimeCell read_time(const std::string& cell) {
+  TimeCell out;
+  try {
+    const std::optional<double> t = parse_number(cell);
+    if (!t) out.problem = "missing time";
+    else if (!std::isfinite(*t)) out.problem = "time must be finite";
+    else if (std::abs(*t) > 1e12) out.problem = "time out of range (|t| > 1e12 s)";
+    else out.utime = std::llround(*t * 1e6);
+  } catch (const std::invalid_argument&) {
+    out.problem = "not a number";
+  }
+  return out;
+}
+
+TimeOrder time_order(std::int64_t utime, std::int64_t prev_utime, const std::string& prev_t,
+                     long prev_line) {
+  TimeOrder out;
+  if (utime <= prev_utime) {
+    out.reason = "non-monotonic time";
+    out.detail = fmt::format("{}: not after {} (line {})", out.reason, prev_t, prev_line);
+  } else if (utime - prev_utime > kMaxPredictionIntervalUs) {
+    out.reason = "time jump";
+    out.detail = fmt::format("{}: {} s after {} (line {}), more than 3600 s", out.reason,
+                             (utime - prev_utime) / 1'000'000, prev_t, prev_line);
+  }
+  return out;
+}
+
+// fmt's default format of a double is the shortest representation that round-trips.
+std::string shortest(double v) { return fmt::format("{}", v); }
+
+}  // namespace obsloc::csv

@@ -1,0 +1,45 @@
+// Private to io: the cells of a flight CSV line (docs/flight-csv.md, "Layout"), shared by the
+// two-robot reader (flight_log.cpp) and the swarm's (swarm_flight_csv.cpp): splitting a line,
+// reading a number cell, writing a double so that it reads back to the same bits.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace obsloc::csv {
+
+// `s` without leading and trailing blanks (spaces, tabs).
+std::string trim(const std::string& s);
+
+// The comma-separated fields of a line, each trimmed (no quoting: a field holds no comma).
+std::vector<std::string> split_fields(const std::string& line);
+
+// A cell's number: nullopt if the cell is empty. Decimal floating point with an optional '+';
+// "nan" and "inf" are read (for the caller to reject), a value too large reads as +-inf and
+// one too small as 0 or a subnormal. Throws std::invalid_argument("not a number") otherwise.
+std::optional<double> parse_number(const std::string& cell);
+
+// A row's time cell (`t`, seconds) as whole microseconds, or the problem with it ("missing
+// time", "not a number", "time must be finite", "time out of range (|t| > 1e12 s)").
+struct TimeCell {
+  std::int64_t utime = 0;
+  std::string problem;  // empty: utime is valid
+};
+TimeCell read_time(const std::string& cell);
+
+// Why a row at `utime` cannot follow the previous row's (`prev_utime`, written `prev_t` on
+// line `prev_line`): "non-monotonic time" (not after it) or "time jump" (more than the
+// estimator's longest prediction, 3600 s, after it). Empty reason: it can.
+struct TimeOrder {
+  std::string reason;  // the skip count's key
+  std::string detail;  // the message's text after the cell
+};
+TimeOrder time_order(std::int64_t utime, std::int64_t prev_utime, const std::string& prev_t,
+                     long prev_line);
+
+// The shortest decimal text that parse_number() reads back to the same double.
+std::string shortest(double v);
+
+}  // namespace obsloc::csv
