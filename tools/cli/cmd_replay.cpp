@@ -1,4 +1,4 @@
-// `obsloc replay FILE` and `obsloc export-csv LOG`.
+// `obsloc replay FILE` and `obsloc export-csv LOG`, for a pair or a swarm (LCM log or flight CSV).
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -8,6 +8,7 @@
 #include "obsloc/io/flight_log.hpp"
 #include "obsloc/app/replay.hpp"
 #include "obsloc/app/swarm_replay.hpp"
+#include "obsloc/io/swarm_flight_csv.hpp"
 #include "obsloc/io/swarm_flight_log.hpp"
 #include "obsloc/app/trial.hpp"
 
@@ -28,29 +29,40 @@ long sum(const std::map<std::string, long>& m) {
 
 // The reader's first few messages (CSV skips; LCM damage and dropped events), then, for an
 // LCM log, one line of totals when anything was dropped or damaged.
-void print_read_warnings(const std::string& cmd, const FlightLog& log) {
-  const bool lcm = log.stats.format == "lcm";
-  for (const auto& w : log.stats.warnings) log_line(cmd + (lcm ? ": warning: " : ": skipped: ") + w);
+void print_read_warnings(const std::string& cmd, const std::string& source, const FlightLogStats& st) {
+  const bool lcm = st.format == "lcm";
+  for (const auto& w : st.warnings) log_line(cmd + (lcm ? ": warning: " : ": skipped: ") + w);
   if (!lcm) return;
-  const long dropped = sum(log.stats.malformed) + sum(log.stats.invalid);
+  const long dropped = sum(st.malformed) + sum(st.invalid);
   std::int64_t bytes = 0;
-  for (const auto& d : log.stats.damage) bytes += d.skipped;
-  if (dropped > 0 || !log.stats.damage.empty()) {
+  for (const auto& d : st.damage) bytes += d.skipped;
+  if (dropped > 0 || !st.damage.empty()) {
     log_line(fmt::format("{}: warning: {}: {} undecodable and {} invalid messages dropped; {} "
                          "damaged stretches ({} bytes){}",
-                         cmd, log.source, sum(log.stats.malformed), sum(log.stats.invalid),
-                         log.stats.damage.size(), bytes,
-                         log.stats.truncated ? ", the log is truncated" : ""));
+                         cmd, source, sum(st.malformed), sum(st.invalid), st.damage.size(), bytes,
+                         st.truncated ? ", the log is truncated" : ""));
   }
 }
 
-}  // namespace
+void print_read_warnings(const std::string& cmd, const FlightLog& log) {
+  print_read_warnings(cmd, log.source, log.stats);
+}
 
-// A swarm's LCM log (sim.robots > 2): the swarm estimator over it.
-int run_swarm_replay_cmd(const ReplayCmdOptions& o) {
-  const SwarmFlightLog log = read_swarm_lcm_log(o.file);
-  std::string config_source;
-  const LoadedConfig cfg = replay_config(log.meta, log.source, o.config, &config_source);
+// A swarm CSV holds no configuration, but its columns say how many robots flew: sim.robots is
+// set to that unless the configuration (--config) sets it to another swarm size (run_swarm_replay
+// then refuses the mismatch, naming both).
+LoadedConfig swarm_csv_config(const SwarmFlightLog& log, const std::optional<std::string>& path,
+                              std::string* source) {
+  LoadedConfig cfg = replay_config(std::nullopt, log.source, path, source);
+  if (cfg.config.sim.robots == log.robots || cfg.config.sim.robots != 2) return cfg;
+  const std::string from = fmt::format("{} ({} robots)", log.source, log.robots);
+  *source += "; sim.robots from " + from;
+  return load_config(path, {ConfigOverride{"sim.robots", std::to_string(log.robots), from}});
+}
+
+// A swarm's recording (sim.robots > 2), an LCM log or a swarm CSV: the swarm estimator over it.
+int run_swarm_replay_cmd(const ReplayCmdOptions& o, const SwarmFlightLog& log, const LoadedConfig& cfg,
+                         const std::string& config_source) {
   if (!o.whatif.empty()) {
     throw std::invalid_argument("--controller-what-if: no controller plans a swarm yet");
   }
@@ -69,14 +81,32 @@ int run_swarm_replay_cmd(const ReplayCmdOptions& o) {
     std::cout << metrics.dump() << "\n";
   }
   write_json_file(dir / "replay.json", r.report);
-  for (const auto& w : log.stats.warnings) log_line("obsloc replay: warning: " + w);
-  log_line(fmt::format("obsloc replay: swarm of {} robots, {} samples, {} estimates -> {}", log.robots,
-                       log.samples.size(), r.estimates.size(), dir.string()));
+  print_read_warnings("obsloc replay", log.source, log.stats);
+  log_line(fmt::format("obsloc replay: swarm of {} robots, {} samples ({}), {} estimates -> {}", log.robots,
+                       log.samples.size(), log.stats.format, r.estimates.size(), dir.string()));
   return 0;
 }
 
+int run_swarm_replay_cmd(const ReplayCmdOptions& o) {
+  std::string config_source;
+  if (is_lcm_log(o.file)) {
+    const SwarmFlightLog log = read_swarm_lcm_log(o.file);
+    const LoadedConfig cfg = replay_config(log.meta, log.source, o.config, &config_source);
+    return run_swarm_replay_cmd(o, log, cfg, config_source);
+  }
+  CsvReadOptions csv;
+  csv.skip_invalid = o.skip_invalid;
+  const SwarmFlightLog log = read_swarm_flight_csv(o.file, csv);
+  const LoadedConfig cfg = swarm_csv_config(log, o.config, &config_source);
+  return run_swarm_replay_cmd(o, log, cfg, config_source);
+}
+
+}  // namespace
+
 int run_replay(const ReplayCmdOptions& o) {
-  if (is_lcm_log(o.file) && is_swarm_lcm_log(o.file)) return run_swarm_replay_cmd(o);
+  if (is_lcm_log(o.file) ? is_swarm_lcm_log(o.file) : is_swarm_flight_csv(o.file)) {
+    return run_swarm_replay_cmd(o);
+  }
   CsvReadOptions csv;
   csv.skip_invalid = o.skip_invalid;
   const FlightLog log = read_flight_log(o.file, csv);
@@ -118,6 +148,19 @@ int run_replay(const ReplayCmdOptions& o) {
 int run_export_csv(const ExportCmdOptions& o) {
   if (!is_lcm_log(o.log)) {
     throw FlightLogError(fmt::format("{}: not an LCM event log", o.log));
+  }
+  if (is_swarm_lcm_log(o.log)) {
+    const SwarmFlightLog log = read_swarm_lcm_log(o.log);
+    print_read_warnings("obsloc export-csv", log.source, log.stats);
+    if (o.out.empty()) {
+      write_swarm_flight_csv(log, std::cout);
+      std::cout.flush();
+    } else {
+      write_swarm_flight_csv(log, o.out);
+      log_line(fmt::format("obsloc export-csv: swarm of {} robots, {} rows to {}", log.robots,
+                           log.samples.size(), o.out));
+    }
+    return 0;
   }
   const FlightLog log = read_lcm_flight_log(o.log);
   print_read_warnings("obsloc export-csv", log);
