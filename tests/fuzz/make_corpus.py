@@ -60,9 +60,23 @@ write("fuzz_flight_csv", "truth.csv",
 write("fuzz_flight_csv", "messy.csv",
       "# comment\r\n vjy , t,vix ,battery, viy,vjx,range\r\n\r\n0,1e-3,0,87,0,0,nan\r\n"
       "# mid comment\r\n0,1.5e-3,+2,86,-0,0,1E1\r\n")
+# The swarm's format (M robots), read by the same target.
+swarm_cols = ("t,vx_0,vy_0,r_0,h_0,vx_1,vy_1,r_1,h_1,vx_2,vy_2,r_2,h_2,range_0_1,range_0_2,range_1_2,"
+              "x_0,y_0,yaw_0,z_0,x_1,y_1,yaw_1,z_1,x_2,y_2,yaw_2,z_2")
+write("fuzz_flight_csv", "swarm.csv",
+      "# obsloc swarm flight CSV (docs/flight-csv.md), 3 robots; from s.lcm\n" + swarm_cols + "\n"
+      "0,,,,,,,,,,,,,,,,0.5,-1,2.5,1,2,1,-0.5,1,-1,1.5,1,1\n"
+      "0.01,0.2,-0.1,0.01,1,0.3,0.1,-0.02,1,-0.2,0.4,0,1,2.1,,,0.5,-1,2.5,1,2,1,-0.5,1,-1,1.5,1,1\n"
+      "0.02,0.2,-0.1,0.01,1,,,,,-0.2,0.4,0,1,,,1.9,0.51,-1,2.5,1,2,1,-0.5,1,-1,1.5,1,1\n")
+write("fuzz_flight_csv", "swarm_messy.csv",
+      "# hand-written\r\n range_2_3 , t,vx_0,vy_0,vx_1,vy_1,vx_2,vy_2,vx_3,vy_3,h_3,mocap\r\n\r\n"
+      "4.5,0,0.1,0,,,0,0,1e-3,0,1.2,ok\r\n# mid comment\r\nnan,0.02,,0.5,1,1,,,0,0,,87\r\n")
 with open(root / "tests" / "fuzz" / "fuzz_flight_csv.dict", "w") as f:
     f.write("# libFuzzer dictionary: flight-CSV column names and number forms (make_corpus.py)\n")
     for k in (cols + truth).split(","):
+        f.write(f'"{k}"\n')
+    for k in ["vx_0", "vy_0", "r_1", "h_1", "vx_2", "vy_7", "vx_8", "range_0_1", "range_1_2",
+              "range_2_1", "x_0", "yaw_2", "z_1", "_"]:
         f.write(f'"{k}"\n')
     for tok in [",", "#", "\\x0D\\x0A", "nan", "inf", "-inf", "1e12", "1e-320", "+", "-0", "0x1p3"]:
         f.write(f'"{tok}"\n')
