@@ -7,15 +7,15 @@ file(GLOB OBSLOC_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test
 add_executable(obsloc_tests ${OBSLOC_TEST_SOURCES})
 target_link_libraries(obsloc_tests PRIVATE obsloc_app obsloc_fuzz_targets GTest::gtest_main
   GTest::gmock fmt::fmt yaml-cpp obsloc_allocator obsloc_warnings)
-target_compile_definitions(obsloc_tests PRIVATE
-  OBSLOC_CLI="$<TARGET_FILE:obsloc>"
-  OBSLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_compile_definitions(obsloc_tests PRIVATE OBSLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# The headers most cases include, parsed once per build (in the sanitizer build a case spends
+# about 4 s of compiler time on them alone).
+target_precompile_headers(obsloc_tests PRIVATE <gtest/gtest.h> <Eigen/Dense> <nlohmann/json.hpp>)
 # White-box tests read private headers: the NMPC residuals (test_nmpc_costs.cpp, control) and
 # the LCM messages (io, the only layer that sees them; the tests play the other end of a bus).
 target_include_directories(obsloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/core/control/src
                            ${CMAKE_SOURCE_DIR}/core/io/src)
 target_link_libraries(obsloc_tests PRIVATE Ceres::ceres obsloc_lcmtypes)
-add_dependencies(obsloc_tests obsloc)
 gtest_discover_tests(obsloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 # LABELS statistical: claims about numbers over many or long closed-loop trials (convergence
 # counts over fixed seeds, NEES, quantiles, RMSE). Every ctest runs them; the sanitizer run
@@ -55,9 +55,13 @@ endforeach()
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES
   ${CMAKE_CURRENT_BINARY_DIR}/obsloc_tests_labels.cmake)
 
-# The Python suites (analysis, CLI end-to-end) run with the project venv's pytest.
+# The Python suites (analysis, CLI end-to-end) run with the project venv's pytest, one ctest
+# entry per file so that `ctest -j` spreads them over the cores (the longest first: COST).
 set(OBSLOC_PYTEST ${OBSLOC_VENV}/bin/python -m pytest -q -p no:cacheprovider)
-add_test(NAME pytest COMMAND ${OBSLOC_PYTEST} ${CMAKE_CURRENT_SOURCE_DIR}/python
-         WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
-set_tests_properties(pytest PROPERTIES TIMEOUT 900 ENVIRONMENT
-  "OBSLOC_BUILD_DIR=${CMAKE_BINARY_DIR};OBSLOC_LCMTYPES_PYTHON=${OBSLOC_LCMTYPES_PYTHON_DIR}")
+file(GLOB OBSLOC_PYTEST_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+foreach(py ${OBSLOC_PYTEST_FILES})
+  get_filename_component(name ${py} NAME_WE)
+  add_test(NAME pytest.${name} COMMAND ${OBSLOC_PYTEST} ${py} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties(pytest.${name} PROPERTIES TIMEOUT 900 COST 100 LABELS pytest ENVIRONMENT
+    "OBSLOC_BUILD_DIR=${CMAKE_BINARY_DIR};OBSLOC_LCMTYPES_PYTHON=${OBSLOC_LCMTYPES_PYTHON_DIR}")
+endforeach()

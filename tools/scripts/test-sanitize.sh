@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The GoogleTest suite under AddressSanitizer + UndefinedBehaviorSanitizer (gcc), in
 # build-asan/ (-DOBSLOC_SANITIZE=ON, -Og -g1 with assertions on: Eigen's index checks too).
-# Only obsloc_tests and the obsloc CLI are built (tests/CMakeLists.txt makes obsloc_tests
-# depend on it, though no GoogleTest case runs it): the benchmarks add nothing here, and
-# ASan builds are slow to compile; -Og takes 31 % less compiler time than -O1 on this build.
+# Only obsloc_tests is built: the CLI is run by the pytest suite, which runs in the Release
+# build, and the benchmarks add nothing here; ASan builds are slow to compile (the CLI was a
+# fifth of this one), and -Og takes 31 % less compiler time than -O1 on it.
 # (Under ASan, Eigen allocates by hand-aligned malloc while libceres frees with std::free:
 # the top-level CMakeLists.txt keeps Eigen on malloc in this build, or every NMPC solve
 # reports a bad free.)
@@ -22,7 +22,7 @@ if [ ! -f "$build_dir/CMakeCache.txt" ]; then
   cmake -S . -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=Sanitize -DCMAKE_CXX_FLAGS_SANITIZE="-Og -g1" \
     -DOBSLOC_SANITIZE=ON ${OBSLOC_CMAKE_ARGS:-}
 fi
-cmake --build "$build_dir" --parallel "$(nproc)" --target obsloc_tests obsloc
+cmake --build "$build_dir" --parallel "$(nproc)" --target obsloc_tests
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:check_initialization_order=1:strict_init_order=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1}"
 # The pytest suite runs the Release CLI (tools/scripts/test.sh); here the GoogleTest cases only.
@@ -33,5 +33,5 @@ else
   echo "test-sanitize: leaving out the $(ctest --test-dir "$build_dir" -N -L statistical | \
     sed -n 's/^Total Tests: //p') tests labelled statistical (OBSLOC_SANITIZE_ALL=1 runs them)"
 fi
-ctest --test-dir "$build_dir" --output-on-failure --timeout 1800 -j "$(nproc)" -E '^pytest$' \
+ctest --test-dir "$build_dir" --output-on-failure --timeout 1800 -j "$(nproc)" -E '^pytest[.]' \
   "${labels[@]}" "$@"
