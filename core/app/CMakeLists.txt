@@ -5,6 +5,8 @@ configure_file(include/obsloc/app/version.hpp.in
 add_library(obsloc_app STATIC
   src/campaign.cpp
   src/controller_factory.cpp
+  src/failsafe_timer.cpp
+  src/live_node_parts.cpp
   src/live_nodes.cpp
   src/replay.cpp
   src/run_meta.cpp

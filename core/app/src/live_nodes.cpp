@@ -1,6 +1,8 @@
 // The live nodes: simulator, estimator and controller over LCM.
 #include "obsloc/app/live_nodes.hpp"
 
+#include "live_node_parts.hpp"
+
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -16,27 +18,11 @@
 #include "obsloc/io/channels.hpp"
 
 namespace obsloc {
-namespace {
 
-using std::chrono::duration;
-using std::chrono::duration_cast;
-
-WallClock::duration wall(double seconds) {
-  return duration_cast<WallClock::duration>(duration<double>(std::max(0.0, seconds)));
-}
-
-double seconds_of(std::int64_t utime) { return static_cast<double>(utime) / 1e6; }
-
-// Subscribes node->*Handler to the records of `channel`.
-template <class Record, class Node>
-LcmBus::Subscription subscribe(LcmBus& bus, const char* channel, ChannelCounts& counts, Node* node,
-                               void (Node::*handler)(const Record&, const std::string&)) {
-  return bus.subscribe<Record>(channel, counts, [node, handler](const Record& r, const std::string& ch) {
-    (node->*handler)(r, ch);
-  });
-}
-
-}  // namespace
+using live::MessageTime;
+using live::seconds_of;
+using live::subscribe;
+using live::wall;
 
 // --- Simulator ---------------------------------------------------------------------------
 
@@ -55,8 +41,7 @@ SimNode::~SimNode() { subscriptions_.clear(); }
 
 template <class Record>
 void SimNode::publish(const Record& r) {
-  bus_.publish(r);
-  ++counts_.published[channel::of(r)];
+  live::publish_counted(bus_, counts_, r);
 }
 
 std::int64_t SimNode::steps_done() const { return sim_->step_index(); }
@@ -97,27 +82,15 @@ void SimNode::step() {
 void SimNode::run(const StopFlag& stop) {
   const auto wall0 = WallClock::now();
   start();
-  const auto tick = wall(config_.config.trial.dt / options_.speed);
-  const auto slack = std::max(tick, wall(0.02));
-  auto next = wall0 + tick;
-  while (!stop() && !finished()) {
-    while (!stop() && bus_.handle_one(next)) {
-    }
-    if (options_.lockstep && !command_current()) {
-      const auto limit = WallClock::now() + wall(options_.lockstep_timeout_s);
-      while (!stop() && !command_current() && WallClock::now() < limit) bus_.handle_one(limit);
-      if (!command_current()) ++lockstep_timeouts_;
-    }
-    if (stop()) break;
-    step();
-    next += tick;
-    const auto now = WallClock::now();
-    if (next + slack < now) {  // far behind (a stall): resume from now instead of bursting
-      next = now;
-      ++resyncs_;
-    }
-  }
-  wall_s_ = duration<double>(WallClock::now() - wall0).count();
+  live::PacedLoop loop;
+  loop.tick_s = config_.config.trial.dt / options_.speed;
+  loop.lockstep = options_.lockstep;
+  loop.lockstep_timeout_s = options_.lockstep_timeout_s;
+  loop.run(bus_, stop, [this] { return finished(); }, [this] { return command_current(); },
+           [this] { step(); });
+  lockstep_timeouts_ = loop.lockstep_timeouts;
+  resyncs_ = loop.resyncs;
+  wall_s_ = std::chrono::duration<double>(WallClock::now() - wall0).count();
 }
 
 nlohmann::ordered_json SimNode::report() const {
@@ -168,29 +141,25 @@ void EstimatorNode::reset() {
 }
 
 bool EstimatorNode::admit(std::int64_t t, const std::string& channel) {
-  std::optional<std::int64_t> newest = pending_;
-  if (!newest && runner_->started()) newest = runner_->utime();
-  const bool behind = pending_ ? t < *pending_ : (runner_->started() && t <= runner_->utime());
-  // A clock that jumped (ahead by more than the runner predicts through, or back by more
-  // than kClockResetUs): count it, say so, and start a new filter.
-  const auto restart = [&](const char* how) {
+  const std::optional<std::int64_t> last =
+      runner_->started() ? std::optional<std::int64_t>(runner_->utime()) : std::nullopt;
+  const MessageTime when = live::classify_message_time(t, pending_, last);
+  if (when == MessageTime::kStale) {
+    ++counts_.stale[channel];
+    return false;
+  }
+  if (when != MessageTime::kInOrder) {
+    // A clock that jumped (ahead by more than the runner predicts through, or back by more
+    // than kClockResetUs): count it, say so, and start a new filter.
     ++clock_resets_;
     if (options_.log) {
-      options_.log(fmt::format("estimator: clock {} ({:.3f} s -> {:.3f} s): new filter", how,
-                               seconds_of(*newest), seconds_of(t)));
+      options_.log(fmt::format("estimator: clock {} ({:.3f} s -> {:.3f} s): new filter",
+                               when == MessageTime::kJumpedAhead ? "jumped ahead" : "restarted",
+                               seconds_of(pending_ ? *pending_ : *last), seconds_of(t)));
     }
     reset();
-  };
-  if (!behind) {
-    if (newest && t - *newest > kMaxPredictionIntervalUs) restart("jumped ahead");
-    return true;
   }
-  if (*newest - t > kClockResetUs) {
-    restart("restarted");
-    return true;
-  }
-  ++counts_.stale[channel];
-  return false;
+  return true;
 }
 
 void EstimatorNode::open(std::int64_t t) {
@@ -322,7 +291,8 @@ ControllerNode::ControllerNode(LcmBus& bus, const LoadedConfig& config,
       config_(config),
       options_(options),
       controller_(make_controller(options.controller, config.config, options.seed)),
-      config_task_(config.config.task) {
+      config_task_(config.config.task),
+      failsafe_(options.estimate_timeout_s, options.failsafe_period_s) {
   subscriptions_.push_back(
       subscribe(bus_, channel::kRelativeEstimate, counts_, this, &ControllerNode::on_estimate));
   // With a task of its own the node publishes FORMATION_REFERENCE itself (and would hear
@@ -338,14 +308,15 @@ ControllerNode::~ControllerNode() { subscriptions_.clear(); }
 
 template <class Record>
 void ControllerNode::publish(const Record& r) {
-  bus_.publish(r);
-  ++counts_.published[channel::of(r)];
+  live::publish_counted(bus_, counts_, r);
 }
 
 void ControllerNode::on_estimate(const EstimateRecord& m, const std::string& channel) {
-  std::optional<std::int64_t> newest = queued_ ? std::optional<std::int64_t>(queued_->utime) : last_utime_;
-  if (newest && m.utime <= *newest) {
-    if (*newest - m.utime > kClockResetUs) {
+  const std::optional<std::int64_t> newest =
+      queued_ ? std::optional<std::int64_t>(queued_->utime) : last_utime_;
+  const MessageTime when = live::classify_estimate_time(m.utime, newest);
+  if (when != MessageTime::kInOrder) {
+    if (when == MessageTime::kRestarted) {
       ++clock_resets_;
       if (options_.log) {
         options_.log(fmt::format("controller: clock restarted ({:.3f} s -> {:.3f} s): new {}",
@@ -363,7 +334,7 @@ void ControllerNode::on_estimate(const EstimateRecord& m, const std::string& cha
   ++counts_.received[channel];
   if (queued_) ++superseded_;
   queued_ = m;
-  last_estimate_wall_ = WallClock::now();
+  failsafe_.estimate_arrived(WallClock::now());
 }
 
 void ControllerNode::on_reference(const ReferenceRecord& m, const std::string& channel) {
@@ -413,8 +384,7 @@ void ControllerNode::answer(const EstimateRecord& e, WallClock::time_point now) 
   ++answered_;
   last_utime_ = e.utime;
   last_step_ = k;
-  if (failsafe_) {
-    failsafe_ = false;
+  if (failsafe_.answered()) {
     if (options_.log) {
       options_.log(fmt::format("controller: estimates back at t = {:.3f} s", seconds_of(e.utime)));
     }
@@ -444,31 +414,18 @@ void ControllerNode::poll(WallClock::time_point now) {
     answer(e, now);
     return;
   }
-  if (last_estimate_wall_ && now - *last_estimate_wall_ > wall(options_.estimate_timeout_s)) {
-    if (!failsafe_) {
-      failsafe_ = true;
-      ++failsafe_episodes_;
-      if (options_.log) {
-        options_.log(fmt::format(
-            "controller: no estimate for {:.3f} s (last t = {:.3f} s): commanding zero velocity",
-            options_.estimate_timeout_s, seconds_of(last_utime_.value_or(0))));
-      }
-      publish_zero();
-      next_failsafe_ = now + wall(options_.failsafe_period_s);
-    } else if (now >= next_failsafe_) {
-      publish_zero();
-      next_failsafe_ = now + wall(options_.failsafe_period_s);
-    }
+  const auto due = failsafe_.poll(now);
+  if (due == FailsafeTimer::Due::kFirst && options_.log) {
+    options_.log(fmt::format(
+        "controller: no estimate for {:.3f} s (last t = {:.3f} s): commanding zero velocity",
+        options_.estimate_timeout_s, seconds_of(last_utime_.value_or(0))));
   }
+  if (due != FailsafeTimer::Due::kNothing) publish_zero();
 }
 
 void ControllerNode::run(const StopFlag& stop) {
   while (!stop() && !finished_) {
-    auto deadline = WallClock::now() + wall(0.05);
-    if (failsafe_) deadline = std::min(deadline, next_failsafe_);
-    else if (last_estimate_wall_)
-      deadline = std::min(deadline, *last_estimate_wall_ + wall(options_.estimate_timeout_s) +
-                                        wall(1e-4));
+    const auto deadline = failsafe_.deadline(WallClock::now() + wall(0.05));
     if (bus_.handle_one(deadline)) bus_.handle_pending();  // answer only the newest estimate
     poll(WallClock::now());
   }
@@ -481,7 +438,7 @@ nlohmann::ordered_json ControllerNode::report() const {
   j["answered"] = answered_;
   j["superseded"] = superseded_;
   j["caught_up_steps"] = caught_up_steps_;
-  j["failsafe_episodes"] = failsafe_episodes_;
+  j["failsafe_episodes"] = failsafe_.episodes();
   j["failsafe_commands"] = failsafe_commands_;
   j["clock_resets"] = clock_resets_;
   j["solver_failures"] = status_.solver_failures;

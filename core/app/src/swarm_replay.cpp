@@ -10,6 +10,7 @@
 #include "obsloc/app/swarm_tally.hpp"
 #include "obsloc/estimation/joint_swarm_estimator.hpp"
 #include "obsloc/io/message_sink.hpp"
+#include "swarm_prediction.hpp"
 
 namespace obsloc {
 
@@ -32,7 +33,6 @@ SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig
   std::vector<std::int64_t> utimes;
   for (const auto& s : log.samples) utimes.push_back(s.utime);
   const SampleClock clock(utimes, utime0, dt);
-  const std::int64_t step_us = step_utime(1, dt);
 
   SwarmReplayOutput out;
   SwarmTally tally(cfg, M);
@@ -46,18 +46,7 @@ SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig
       velocity[r] = BodyVelocity(s.odometry[r]->vx, s.odometry[r]->vy, s.odometry[r]->yaw_rate);
       height[r] = s.odometry[r]->height;
     }
-    if (n > 0) {
-      const std::int64_t interval = s.utime - log.samples[n - 1].utime;
-      if (interval == step_us) {  // on the grid: the trial's own dt, bit for bit
-        estimator->predict(velocity, dt);
-        ++substeps;
-      } else {
-        const auto parts = std::max<std::int64_t>(1, (interval + step_us - 1) / step_us);
-        const double sub = static_cast<double>(interval) / 1e6 / static_cast<double>(parts);
-        for (std::int64_t p = 0; p < parts; ++p) estimator->predict(velocity, sub);
-        substeps += parts;
-      }
-    }
+    if (n > 0) substeps += predict_swarm_interval(*estimator, velocity, s.utime - log.samples[n - 1].utime, dt);
     for (const RangeRecord& r : s.ranges) {
       estimator->update(RobotPair{r.from_robot, r.to_robot}, r.range, height);
       ++ranges;

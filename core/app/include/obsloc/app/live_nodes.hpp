@@ -28,6 +28,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "obsloc/app/failsafe_timer.hpp"
 #include "obsloc/control/controller.hpp"
 #include "obsloc/control/task.hpp"
 #include "obsloc/estimation/estimator_runner.hpp"
@@ -37,7 +38,6 @@
 #include "obsloc/sim/simulator.hpp"
 
 namespace obsloc {
-
 using StopFlag = std::function<bool()>;
 using LogLine = std::function<void(const std::string&)>;
 
@@ -193,7 +193,7 @@ class ControllerNode {
   void poll(WallClock::time_point now);
   void run(const StopFlag& stop);
   bool finished() const { return finished_; }
-  bool failsafe_active() const { return failsafe_; }
+  bool failsafe_active() const { return failsafe_.active(); }
   const ChannelCounts& counts() const { return counts_; }
   nlohmann::ordered_json report() const;
 
@@ -215,9 +215,7 @@ class ControllerNode {
   std::optional<EstimateRecord> queued_;
   std::optional<std::int64_t> last_utime_;
   std::int64_t last_step_ = -1;
-  std::optional<WallClock::time_point> last_estimate_wall_;
-  WallClock::time_point next_failsafe_;
-  bool failsafe_ = false;
+  FailsafeTimer failsafe_;
   bool finished_ = false;
   ControllerStatus status_;
   ChannelCounts counts_;
@@ -225,7 +223,6 @@ class ControllerNode {
   long superseded_ = 0;
   long caught_up_steps_ = 0;
   long failsafe_commands_ = 0;
-  long failsafe_episodes_ = 0;
   long clock_resets_ = 0;
   double solve_ms_max_ = 0.0;
 };
