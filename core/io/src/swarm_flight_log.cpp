@@ -106,6 +106,9 @@ SwarmFlightLog read_swarm_lcm_log(const std::string& path) {
       SwarmFlightSample& s = sample_at(m.utime);
       if (s.truth) ++st.duplicates[ch];
       s.truth = to_record(m);
+    } else if (ch == channel::kSwarmEstimate) {
+      swarm_estimate_t m;
+      if (take(m)) log.estimates.push_back(to_record(m));
     } else if (ch == channel::kTrialMeta) {
       trial_meta_t m;
       if (take(m) && !log.meta) log.meta = to_record(m);
@@ -124,14 +127,19 @@ SwarmFlightLog read_swarm_lcm_log(const std::string& path) {
   }
   for (auto& [utime, s] : samples) {
     s.odometry.resize(static_cast<std::size_t>(log.robots));
+    // A range with a robot that has no odometry in the log (a stray message on a live bus)
+    // is counted and dropped, as any invalid message.
+    const auto outside = [&](const RangeRecord& r) { return r.to_robot >= log.robots; };
     for (const RangeRecord& r : s.ranges) {
-      if (r.to_robot >= log.robots) {
-        throw FlightLogError(fmt::format("{}: a range between robots {} and {} at utime {}, but only "
-                                         "{} robots have odometry", path, r.from_robot, r.to_robot,
-                                         utime, log.robots));
-      }
+      if (!outside(r)) continue;
+      ++st.invalid[channel::kRange];
+      warn(fmt::format("{}: a range between robots {} and {} at utime {}, but only {} robots have "
+                       "odometry; skipped", path, r.from_robot, r.to_robot, utime, log.robots));
     }
-    log.samples.push_back(std::move(s));
+    s.ranges.erase(std::remove_if(s.ranges.begin(), s.ranges.end(), outside), s.ranges.end());
+    const bool empty = s.ranges.empty() && !s.truth &&
+                       std::none_of(s.odometry.begin(), s.odometry.end(), [](const auto& o) { return o.has_value(); });
+    if (!empty) log.samples.push_back(std::move(s));
   }
   return log;
 }

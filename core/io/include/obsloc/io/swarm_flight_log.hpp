@@ -1,7 +1,9 @@
 // A recorded swarm flight (sim.robots > 2) read from an LCM event log: every robot's odometry
 // (ODOMETRY_I, ODOMETRY_J, ODOMETRY_J2, ...), the ranges of any pair (RANGE) and, from a
-// simulation, SWARM_GROUND_TRUTH, grouped by the messages' own utime. Bad or undecodable
-// messages are counted and skipped as in the pair's reader (flight_log.hpp).
+// simulation, SWARM_GROUND_TRUTH, grouped by the messages' own utime, and the recorded
+// SWARM_ESTIMATE messages (a trial's or a live estimator's) as they are. Bad or undecodable
+// messages are counted and skipped as in the pair's reader (flight_log.hpp); so is a range with a
+// robot that has no odometry in the log.
 #pragma once
 
 #include <cstdint>
@@ -28,6 +30,7 @@ struct SwarmFlightLog {
   int robots = 0;                        // 1 + the highest robot id heard
   std::optional<RunMeta> meta;
   std::vector<SwarmFlightSample> samples;  // strictly increasing utime
+  std::vector<SwarmEstimateRecord> estimates;  // SWARM_ESTIMATE in log order
   FlightLogStats stats;
   bool has_truth() const;
 };
