@@ -10,6 +10,7 @@ add_library(obsloc_app STATIC
   src/live_nodes.cpp
   src/replay.cpp
   src/run_meta.cpp
+  src/swarm_live_nodes.cpp
   src/swarm_replay.cpp
   src/swarm_tally.cpp
   src/swarm_trial.cpp

@@ -2,6 +2,7 @@
 #include "obsloc/app/swarm_replay.hpp"
 
 #include <chrono>
+#include <map>
 #include <cmath>
 #include <stdexcept>
 
@@ -91,6 +92,46 @@ SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig
   rep["estimator"] = estimator->name();
   rep["wall_s"] = wall_s;
   return out;
+}
+
+std::optional<SwarmTrialResult> evaluate_swarm_estimates(const SwarmFlightLog& log, const Config& cfg) {
+  const int M = log.robots;
+  if (cfg.sim.robots != M) {
+    throw std::invalid_argument(log.source + ": " + std::to_string(M) + " robots, but the configuration has sim.robots = " +
+                                std::to_string(cfg.sim.robots));
+  }
+  std::map<std::int64_t, const SwarmTruthRecord*> truth;
+  std::vector<std::int64_t> utimes;
+  long ranges = 0;
+  for (const SwarmFlightSample& s : log.samples) {
+    utimes.push_back(s.utime);
+    ranges += static_cast<long>(s.ranges.size());
+    if (s.truth && static_cast<int>(s.truth->relative.size()) == M - 1) truth[s.utime] = &*s.truth;
+  }
+  const SampleClock clock(utimes, utimes.empty() ? 0 : utimes.front(), cfg.trial.dt);
+  SwarmTally tally(cfg, M);
+  std::string estimator;
+  for (const SwarmEstimateRecord& e : log.estimates) {
+    const auto t = truth.find(e.utime);
+    if (t == truth.end() || static_cast<int>(e.followers.size()) != M - 1) continue;
+    for (int k = 1; k < M; ++k) {
+      const FollowerEstimate& f = e.followers[static_cast<std::size_t>(k - 1)];
+      tally.estimate(clock.time(e.utime), k, f.x, f.P, t->second->relative[static_cast<std::size_t>(k - 1)]);
+    }
+    tally.poses(t->second->poses);
+    estimator = e.estimator;
+  }
+  if (tally.empty()) return std::nullopt;
+  SwarmTrialResult r;
+  r.controller = log.meta ? log.meta->controller : "replay";
+  r.estimator = estimator;
+  r.range_pairs = cfg.sim.range_pairs;
+  r.seed = log.meta ? static_cast<std::uint64_t>(log.meta->seed) : 0;
+  r.trial_index = log.meta ? log.meta->trial : -1;
+  r.robots = M;
+  r.ranges = ranges;
+  tally.fill(r);
+  return r;
 }
 
 }  // namespace obsloc

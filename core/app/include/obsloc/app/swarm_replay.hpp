@@ -28,4 +28,11 @@ struct SwarmReplayOutput {
 SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig& config,
                                    const std::string& log_path);
 
+// The metrics of `obsloc sim --robots M --json` from a recording's own SWARM_ESTIMATE messages
+// against its SWARM_GROUND_TRUTH at the same utime (times as SampleClock gives them; an
+// `obsloc live --robots M` run's evaluation). nullopt when no estimate has truth at its time.
+// `reseeds` is 0 (a log does not record them), wall_s 0. Throws std::invalid_argument if
+// config.sim.robots is not the log's robot count.
+std::optional<SwarmTrialResult> evaluate_swarm_estimates(const SwarmFlightLog& log, const Config& config);
+
 }  // namespace obsloc
