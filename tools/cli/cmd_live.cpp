@@ -17,8 +17,11 @@
 #include "live_commands.hpp"
 #include "live_util.hpp"
 #include "obsloc/model/angles.hpp"
+#include "obsloc/io/channels.hpp"
 #include "obsloc/io/flight_log.hpp"
 #include "obsloc/app/replay.hpp"
+#include "obsloc/app/swarm_replay.hpp"
+#include "obsloc/io/swarm_flight_log.hpp"
 #include "obsloc/app/trial.hpp"
 
 #ifndef OBSLOC_LCM_LOGGER
@@ -134,6 +137,92 @@ std::string describe(const Child& c) {
   return "?";
 }
 
+// The pair's recording: every channel's message count, the final estimate's error and the
+// metrics of `obsloc sim --json`.
+void summarize_pair_log(const std::string& path, const Config& cfg, nlohmann::ordered_json& summary) {
+  const FlightLog log = read_lcm_flight_log(path);
+  std::map<std::string, long> channels;
+  for (const char* ch : {"ODOMETRY_I", "ODOMETRY_J", "RANGE", "GROUND_TRUTH"}) channels[ch] = 0;
+  for (const auto& s : log.samples) {
+    if (s.odometry[0].any()) ++channels["ODOMETRY_I"];
+    if (s.odometry[1].any()) ++channels["ODOMETRY_J"];
+    if (s.range) ++channels["RANGE"];
+    if (s.truth) ++channels["GROUND_TRUTH"];
+  }
+  channels["RELATIVE_ESTIMATE"] = static_cast<long>(log.estimates.size());
+  channels["VELOCITY_COMMAND"] = static_cast<long>(log.commands.size());
+  channels["CONTROLLER_STATUS"] = static_cast<long>(log.statuses.size());
+  channels["FORMATION_REFERENCE"] = static_cast<long>(log.references.size());
+  channels["TRIAL_META"] = log.meta ? 1 : 0;
+  summary["log_channels"] = channels;
+  summary["log_input"] = log.stats.to_json();
+  // The final estimate against the truth at its time.
+  std::map<std::int64_t, const TruthSample*> truth;
+  for (const auto& s : log.samples)
+    if (s.truth) truth[s.utime] = &*s.truth;
+  for (auto it = log.estimates.rbegin(); it != log.estimates.rend(); ++it) {
+    const auto t = truth.find(it->utime);
+    if (t == truth.end()) continue;
+    const State& x = t->second->relative;
+    summary["final"] = {{"t", static_cast<double>(it->utime) / 1e6},
+                        {"position_error", std::hypot(it->x[0] - x[0], it->x[1] - x[1])},
+                        {"yaw_error", std::abs(wrap_angle(it->x[2] - x[2]))}};
+    break;
+  }
+  const auto result = evaluate_estimates(log, log.estimates, cfg);
+  summary["metrics"] = result ? to_json(*result) : nlohmann::ordered_json(nullptr);
+}
+
+// A swarm's recording: the message count of every channel (odometry per robot), each
+// follower's final error (the worst in "final") and the metrics of `obsloc sim --robots M --json`.
+void summarize_swarm_log(const std::string& path, const Config& cfg, nlohmann::ordered_json& summary) {
+  const SwarmFlightLog log = read_swarm_lcm_log(path);
+  std::map<std::string, long> channels;
+  for (int r = 0; r < log.robots; ++r) channels[channel::odometry(r)] = 0;
+  channels["RANGE"] = 0;
+  channels["SWARM_GROUND_TRUTH"] = 0;
+  for (const auto& s : log.samples) {
+    for (int r = 0; r < log.robots; ++r)
+      if (s.odometry[static_cast<std::size_t>(r)]) ++channels[channel::odometry(r)];
+    channels["RANGE"] += static_cast<long>(s.ranges.size());
+    if (s.truth) ++channels["SWARM_GROUND_TRUTH"];
+  }
+  channels["SWARM_ESTIMATE"] = static_cast<long>(log.estimates.size());
+  for (const char* ch : {"SWARM_COMMAND", "CONTROLLER_STATUS"}) {
+    const auto it = log.stats.other_channels.find(ch);
+    channels[ch] = it == log.stats.other_channels.end() ? 0 : it->second;
+  }
+  channels["TRIAL_META"] = log.meta ? 1 : 0;
+  summary["log_channels"] = channels;
+  summary["log_robots"] = log.robots;
+  summary["log_input"] = log.stats.to_json();
+  std::map<std::int64_t, const SwarmTruthRecord*> truth;
+  for (const auto& s : log.samples)
+    if (s.truth) truth[s.utime] = &*s.truth;
+  for (auto it = log.estimates.rbegin(); it != log.estimates.rend(); ++it) {
+    const auto t = truth.find(it->utime);
+    if (t == truth.end() || it->followers.size() != t->second->relative.size()) continue;
+    nlohmann::ordered_json followers = nlohmann::ordered_json::object();
+    double worst_position = 0.0, worst_yaw = 0.0;
+    for (std::size_t k = 0; k < it->followers.size(); ++k) {
+      const State& e = it->followers[k].x;
+      const State& x = t->second->relative[k];
+      const double p = std::hypot(e[0] - x[0], e[1] - x[1]);
+      const double y = std::abs(wrap_angle(e[2] - x[2]));
+      followers[std::to_string(it->followers[k].robot)] = {{"position_error", p}, {"yaw_error", y}};
+      worst_position = std::max(worst_position, p);
+      worst_yaw = std::max(worst_yaw, y);
+    }
+    summary["final"] = {{"t", static_cast<double>(it->utime) / 1e6},
+                        {"position_error", worst_position},
+                        {"yaw_error", worst_yaw},
+                        {"followers", followers}};
+    break;
+  }
+  const auto result = evaluate_swarm_estimates(log, cfg);
+  summary["metrics"] = result ? to_json(*result) : nlohmann::ordered_json(nullptr);
+}
+
 void sleep_unless_stopped(double s) {
   const auto until = Clock::now() + std::chrono::duration<double>(s);
   while (!stop_requested() && Clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -144,11 +233,24 @@ void sleep_unless_stopped(double s) {
 int run_live(const LiveCmdOptions& o) {
   install_stop_handlers();
   const LoadedConfig cfg = load_node_config(o.common);  // validates before anything starts
+  const bool swarm = cfg.config.sim.robots > 2;
+  if (refuse_swarm_controller(cfg, o.controller)) return 2;
+  if (swarm && o.relative_yaw) {
+    log_line("obsloc: --relative-yaw is the pair's example; sim.robots > 2 is a swarm");
+    return 2;
+  }
+  if (swarm && cfg.config.sim.faults.any()) {
+    log_line("obsloc: sim.robots > 2: sensor faults are the pair's only");
+    return 2;
+  }
   const double duration = o.common.duration ? *o.common.duration : cfg.config.trial.duration;
   const std::string exe = self_exe();
 
   std::vector<std::string> common = {"--lcm", o.common.lcm_url};
   if (o.common.config) common.insert(common.end(), {"--config", *o.common.config});
+  if (o.common.swarm.robots) common.insert(common.end(), {"--robots", std::to_string(*o.common.swarm.robots)});
+  if (!o.common.swarm.range_pairs.empty()) common.insert(common.end(), {"--range-pairs", o.common.swarm.range_pairs});
+  if (!o.common.swarm.estimator.empty()) common.insert(common.end(), {"--swarm-estimator", o.common.swarm.estimator});
   auto with = [&](std::vector<std::string> a, std::vector<std::string> extra) {
     a.insert(a.end(), common.begin(), common.end());
     a.insert(a.end(), extra.begin(), extra.end());
@@ -254,6 +356,7 @@ int run_live(const LiveCmdOptions& o) {
   nlohmann::ordered_json summary;
   summary["node"] = "live";
   summary["controller"] = o.controller;
+  if (swarm) summary["robots"] = cfg.config.sim.robots;
   summary["duration_s"] = duration;
   summary["speed"] = o.speed;
   summary["wall_s"] = wall_s;
@@ -273,37 +376,8 @@ int run_live(const LiveCmdOptions& o) {
   if (logging) {
     summary["log"] = o.log;
     try {
-      const FlightLog log = read_lcm_flight_log(o.log);
-      std::map<std::string, long> channels;
-      for (const char* ch : {"ODOMETRY_I", "ODOMETRY_J", "RANGE", "GROUND_TRUTH"}) channels[ch] = 0;
-      for (const auto& s : log.samples) {
-        if (s.odometry[0].any()) ++channels["ODOMETRY_I"];
-        if (s.odometry[1].any()) ++channels["ODOMETRY_J"];
-        if (s.range) ++channels["RANGE"];
-        if (s.truth) ++channels["GROUND_TRUTH"];
-      }
-      channels["RELATIVE_ESTIMATE"] = static_cast<long>(log.estimates.size());
-      channels["VELOCITY_COMMAND"] = static_cast<long>(log.commands.size());
-      channels["CONTROLLER_STATUS"] = static_cast<long>(log.statuses.size());
-      channels["FORMATION_REFERENCE"] = static_cast<long>(log.references.size());
-      channels["TRIAL_META"] = log.meta ? 1 : 0;
-      summary["log_channels"] = channels;
-      summary["log_input"] = log.stats.to_json();
-      // The final estimate against the truth at its time.
-      std::map<std::int64_t, const TruthSample*> truth;
-      for (const auto& s : log.samples)
-        if (s.truth) truth[s.utime] = &*s.truth;
-      for (auto it = log.estimates.rbegin(); it != log.estimates.rend(); ++it) {
-        const auto t = truth.find(it->utime);
-        if (t == truth.end()) continue;
-        const State& x = t->second->relative;
-        summary["final"] = {{"t", static_cast<double>(it->utime) / 1e6},
-                            {"position_error", std::hypot(it->x[0] - x[0], it->x[1] - x[1])},
-                            {"yaw_error", std::abs(wrap_angle(it->x[2] - x[2]))}};
-        break;
-      }
-      const auto result = evaluate_estimates(log, log.estimates, cfg.config);
-      summary["metrics"] = result ? to_json(*result) : nlohmann::ordered_json(nullptr);
+      if (swarm) summarize_swarm_log(o.log, cfg.config, summary);
+      else summarize_pair_log(o.log, cfg.config, summary);
     } catch (const std::exception& e) {
       ok = false;
       log_line(fmt::format("obsloc live: cannot read the log: {}", e.what()));

@@ -4,6 +4,7 @@
 #include "live_commands.hpp"
 #include "live_util.hpp"
 #include "obsloc/app/live_nodes.hpp"
+#include "obsloc/app/swarm_live_nodes.hpp"
 
 namespace obsloc::tools {
 namespace {
@@ -22,6 +23,42 @@ void print_drop_summary(const std::string& node, const ChannelCounts& c) {
                        node, c.dropped(), malformed, invalid, stale));
 }
 
+// Runs `node` until it finishes or a stop is requested, then prints its summary lines.
+template <class Node>
+void run_sim_node(Node& node) {
+  node.run(stop_requested);
+  const auto report = node.report();
+  log_line(fmt::format("obsloc node sim: {} steps, {:.2f} s simulated in {:.2f} s wall ({:.2f}x)",
+                       node.steps_done(), report["sim_time_s"].template get<double>(),
+                       report["wall_s"].template get<double>(), report["speed_achieved"].template get<double>()));
+  print_drop_summary("sim", node.counts());
+  print_json_line(report);
+}
+
+template <class Node>
+void run_estimator_node(Node& node) {
+  node.run(stop_requested);
+  const auto report = node.report();
+  log_line(fmt::format("obsloc node estimator: {} estimates, {} without a range",
+                       report["estimates"].template get<long>(),
+                       report["estimates_without_range"].template get<long>()));
+  print_drop_summary("estimator", node.counts());
+  print_json_line(report);
+}
+
+template <class Node>
+void run_controller_node(Node& node, const std::string& controller) {
+  node.run(stop_requested);
+  const auto report = node.report();
+  log_line(fmt::format("obsloc node controller ({}): {} estimates answered, {} superseded, {} "
+                       "failsafe commands",
+                       controller, report["answered"].template get<long>(),
+                       report["superseded"].template get<long>(),
+                       report["failsafe_commands"].template get<long>()));
+  print_drop_summary("controller", node.counts());
+  print_json_line(report);
+}
+
 }  // namespace
 
 int run_node_sim(const SimCmdOptions& o) {
@@ -36,15 +73,18 @@ int run_node_sim(const SimCmdOptions& o) {
   opt.lockstep_timeout_s = o.lockstep_timeout;
   opt.meta_controller = o.meta_controller;
   opt.relative_yaw = o.relative_yaw;
+  if (cfg.config.sim.robots > 2 && o.relative_yaw) {
+    log_line("obsloc: --relative-yaw is the pair's example; sim.robots > 2 is a swarm");
+    return 2;
+  }
   LcmBus bus(o.common.lcm_url);
-  SimNode node(bus, cfg, opt);
-  node.run(stop_requested);
-  const auto report = node.report();
-  log_line(fmt::format("obsloc node sim: {} steps, {:.2f} s simulated in {:.2f} s wall ({:.2f}x)",
-                       node.steps_done(), report["sim_time_s"].get<double>(),
-                       report["wall_s"].get<double>(), report["speed_achieved"].get<double>()));
-  print_drop_summary("sim", node.counts());
-  print_json_line(report);
+  if (cfg.config.sim.robots > 2) {
+    SwarmSimNode node(bus, cfg, opt);
+    run_sim_node(node);
+  } else {
+    SimNode node(bus, cfg, opt);
+    run_sim_node(node);
+  }
   return 0;
 }
 
@@ -58,14 +98,13 @@ int run_node_estimator(const EstimatorCmdOptions& o) {
   opt.duration = positive_or_none(o.common.duration);
   opt.log = log_line;
   LcmBus bus(o.common.lcm_url);
-  EstimatorNode node(bus, cfg.config, opt);
-  node.run(stop_requested);
-  const auto report = node.report();
-  log_line(fmt::format("obsloc node estimator: {} estimates, {} without a range",
-                       report["estimates"].get<long>(),
-                       report["estimates_without_range"].get<long>()));
-  print_drop_summary("estimator", node.counts());
-  print_json_line(report);
+  if (cfg.config.sim.robots > 2) {
+    SwarmEstimatorNode node(bus, cfg.config, opt);
+    run_estimator_node(node);
+  } else {
+    EstimatorNode node(bus, cfg.config, opt);
+    run_estimator_node(node);
+  }
   return 0;
 }
 
@@ -79,16 +118,15 @@ int run_node_controller(const ControllerCmdOptions& o) {
   opt.failsafe_period_s = o.failsafe_period;
   opt.duration = positive_or_none(o.common.duration);
   opt.log = log_line;
+  if (refuse_swarm_controller(cfg, o.controller)) return 2;
   LcmBus bus(o.common.lcm_url);
-  ControllerNode node(bus, cfg, opt);
-  node.run(stop_requested);
-  const auto report = node.report();
-  log_line(fmt::format("obsloc node controller ({}): {} estimates answered, {} superseded, {} "
-                       "failsafe commands",
-                       o.controller, report["answered"].get<long>(),
-                       report["superseded"].get<long>(), report["failsafe_commands"].get<long>()));
-  print_drop_summary("controller", node.counts());
-  print_json_line(report);
+  if (cfg.config.sim.robots > 2) {
+    SwarmControllerNode node(bus, cfg, opt);
+    run_controller_node(node, o.controller);
+  } else {
+    ControllerNode node(bus, cfg, opt);
+    run_controller_node(node, o.controller);
+  }
   return 0;
 }
 

@@ -15,6 +15,7 @@ void add_common(CLI::App& cmd, CommonNodeOptions& o, bool with_seed, bool with_s
         ->check(CLI::IsMember({"localize", "formation"}));
   }
   if (with_seed) cmd.add_option("--seed", o.seed, "trial seed")->capture_default_str();
+  add_swarm_options(cmd, o.swarm);
 }
 
 }  // namespace

@@ -12,6 +12,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "swarm_options.hpp"
+
 namespace obsloc::tools {
 
 inline constexpr const char* kDefaultLcmUrl = "udpm://239.255.76.67:7667?ttl=0";
@@ -23,6 +25,7 @@ struct CommonNodeOptions {
   std::string scenario;
   std::uint64_t seed = 1;
   std::optional<double> duration;  // s of simulated time
+  SwarmOptions swarm;              // --robots M > 2: the swarm's nodes
 };
 
 struct SimCmdOptions {

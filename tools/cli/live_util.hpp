@@ -36,8 +36,10 @@ inline bool stop_requested() { return g_stop_requested != 0; }
 inline LoadedConfig load_node_config(const CommonNodeOptions& o) {
   std::vector<ConfigOverride> overrides;
   if (!o.scenario.empty()) overrides.push_back({"task.scenario", o.scenario, "--scenario"});
+  append_swarm_overrides(o.swarm, overrides);
   return load_config(o.config, overrides);
 }
+
 
 // One JSON line on stdout, written with a single write so that lines of several processes
 // sharing a pipe do not interleave.
@@ -51,6 +53,15 @@ inline void log_line(const std::string& s) {
   const std::string line = s + "\n";
   std::fwrite(line.data(), 1, line.size(), stderr);
   std::fflush(stderr);
+}
+
+// The swarm's nodes plan with the random baseline only: a usage error (exit 2) otherwise.
+inline bool refuse_swarm_controller(const LoadedConfig& cfg, const std::string& controller) {
+  if (cfg.config.sim.robots <= 2 || controller == "random") return false;
+  log_line(fmt::format("obsloc: --controller {}: sim.robots = {} is a swarm, and no controller but "
+                       "random plans a swarm yet (the swarm NMPC is issue \"Swarm II\")",
+                       controller, cfg.config.sim.robots));
+  return true;
 }
 
 }  // namespace obsloc::tools
