@@ -70,8 +70,10 @@ def test_live_swarm_of_four_converges_logs_every_channel_and_replays(tmp_path):
     # The recording holds every channel of the swarm, and `live` evaluated it.
     chans = live["log_channels"]
     assert chans["TRIAL_META"] == 1
-    for ch in ODOMETRY + ["RANGE", "SWARM_GROUND_TRUTH", "SWARM_ESTIMATE", "SWARM_COMMAND"]:
+    for ch in ODOMETRY + ["RANGE", "SWARM_GROUND_TRUTH", "SWARM_ESTIMATE"]:
         assert chans[ch] >= 900, (ch, chans)
+    # Under load the controller answers only the newest of the estimates queued meanwhile.
+    assert chans["SWARM_COMMAND"] >= 500, chans
     log = read_swarm_log(tmp_path / "live.lcm")
     assert len(log["TRIAL_META"]) == 1 and log["TRIAL_META"][0].controller == "random"
     assert {(r.from_robot, r.to_robot) for r in log["RANGE"]} == \
