@@ -131,7 +131,9 @@ void expect_lockstep_reproduces_trial(const LoadedConfig& cfg, std::uint64_t see
   TrialSpec spec;
   spec.controller = "random";
   spec.seed = seed;
-  spec.log_path = testing::TempDir() + "obsloc_swarm_live_lockstep.lcmlog";
+  // Two tests call this; ctest -j runs them side by side: each its own file.
+  spec.log_path = testing::TempDir() + "obsloc_swarm_live_" +
+                  testing::UnitTest::GetInstance()->current_test_info()->name() + ".lcmlog";
   run_swarm_trial(cfg, spec);
   const TrialLog trial = read_trial_log(spec.log_path);
   ASSERT_EQ(trial.estimates.size(), static_cast<std::size_t>(cfg.config.trial.steps()) + 1);
