@@ -64,4 +64,8 @@ foreach(py ${OBSLOC_PYTEST_FILES})
   add_test(NAME pytest.${name} COMMAND ${OBSLOC_PYTEST} ${py} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties(pytest.${name} PROPERTIES TIMEOUT 900 COST 100 LABELS pytest ENVIRONMENT
     "OBSLOC_BUILD_DIR=${CMAKE_BINARY_DIR};OBSLOC_LCMTYPES_PYTHON=${OBSLOC_LCMTYPES_PYTHON_DIR}")
+  # The live suites run processes paced on the wall clock and count what they deliver: alone.
+  if(name MATCHES "live")
+    set_tests_properties(pytest.${name} PROPERTIES RUN_SERIAL TRUE)
+  endif()
 endforeach()
