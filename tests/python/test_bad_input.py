@@ -210,6 +210,38 @@ def test_damaged_log_in_the_analysis(sim_log, tmp_path, kind):
         assert len(est) == len(west)
 
 
+def test_a_stray_time_stamp_is_dropped_and_named_not_the_end_of_the_replay(sim_log, tmp_path):
+    """Issue 20, item 1: one ODOMETRY_I two hours ahead, then 200 random bit flips."""
+    raw = bytearray(sim_log.read_bytes())
+    evs = _events(sim_log)
+    ev = [e for e in evs if e.channel == "ODOMETRY_I"][100]
+    at = ev.offset + 28 + len(ev.channel) + 8  # the utime, after the type fingerprint
+    utime = int.from_bytes(raw[at:at + 8], "big", signed=True)
+    raw[at:at + 8] = (utime + 7_200_000_000).to_bytes(8, "big", signed=True)
+    bad = tmp_path / "stray.lcmlog"
+    bad.write_bytes(bytes(raw))
+    p = run("replay", bad, "--out", tmp_path / "r")
+    assert (f"{bad}: event {ev.index} (byte {ev.offset}) on ODOMETRY_I: time "
+            f"{(utime + 7_200_000_000) / 1e6:.6f} s, +7200.0") in p.stderr, p.stderr
+    rep = json.loads((tmp_path / "r" / "replay.json").read_text())
+    assert rep["input"]["invalid"] == {"ODOMETRY_I": 1}
+    whole = json.loads(run("replay", sim_log, "--out", tmp_path / "w").stdout)
+    assert json.loads(p.stdout)["t_conv"] == whole["t_conv"]
+
+    import random
+    rng = random.Random(20)
+    flipped = bytearray(sim_log.read_bytes())
+    first = evs[1].offset  # TRIAL_META (the config) left whole
+    for _ in range(200):
+        i = rng.randrange(first, len(flipped))
+        flipped[i] ^= 1 << rng.randrange(8)
+    bad = tmp_path / "flips.lcmlog"
+    bad.write_bytes(bytes(flipped))
+    p = run("replay", bad, "--out", tmp_path / "f")
+    assert "a corrupt or stray time stamp; skipped" in p.stderr, p.stderr  # (before: exit 1)
+    assert json.loads(p.stdout)["converged"] in (True, False)
+
+
 # ---------------------------------------------------------------------------------------
 # A damaged campaign directory in the analysis
 

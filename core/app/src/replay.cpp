@@ -5,6 +5,8 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <stdexcept>
+#include <string>
 
 #include "obsloc/app/controller_factory.hpp"
 #include "obsloc/app/run_meta.hpp"
@@ -163,7 +165,14 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
     u << held[0][0], held[0][1], held[0][2], held[1][0], held[1][1], held[1][2];
     const double dh = held[1][3] - held[0][3];
     if (s.range) sink.write(RangeRecord{s.utime, 0, 1, *s.range});
-    runner.advance(s.utime, u, dh, s.range);
+    try {
+      runner.advance(s.utime, u, dh, s.range);
+    } catch (const std::invalid_argument& e) {
+      // A jump the recording's own messages confirm (a stray time stamp was dropped by the
+      // reader): name the file and the sample.
+      throw FlightLogError(log.source + ": sample " + std::to_string(n + 1) + " of " +
+                           std::to_string(log.samples.size()) + ": " + e.what());
+    }
     if (s.truth && s.truth->has_poses) {  // the relative truth as recorded
       sink.write(TruthRecord{s.utime, s.truth->relative, s.truth->pose_i, s.truth->pose_j});
     }

@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "csv_cells.hpp"
+#include "stray_times.hpp"
 #include "obsloc/io/event_log.hpp"
 #include "lcm_messages.hpp"
 #include "obsloc/io/channels.hpp"
@@ -110,6 +111,7 @@ FlightLog read_lcm_flight_log(const std::string& path) {
   auto& st = log.stats;
   EventLogEvent event;
   const EventLogEvent* ev = &event;
+  StrayTimeFilter stray;
   // Damage (a cut or corrupt stretch) is reported where it is met, in file order.
   std::size_t damage_seen = 0;
   auto note_damage = [&] {
@@ -142,6 +144,15 @@ FlightLog read_lcm_flight_log(const std::string& path) {
       }
       return true;
     };
+    // A time-stamped message waits in the filter until the events after it show whether its
+    // time fits the recording's clock (stray_times.hpp).
+    auto timed = [&](std::int64_t utime, StrayTimeFilter::Apply apply) {
+      stray.push(utime, std::move(apply),
+                 [&st, &warn, &path, ch, index = ev->index, offset = ev->offset, utime](std::int64_t clock) {
+                   ++st.invalid[ch];
+                   warn(stray_time_message(path, index, offset, ch, utime, clock));
+                 });
+    };
     if (ch == channel::kOdometryI || ch == channel::kOdometryJ) {
       odometry_t m;
       if (!take(m)) continue;
@@ -151,12 +162,14 @@ FlightLog read_lcm_flight_log(const std::string& path) {
         warn(event_msg(fmt::format("robot {} on the channel of robot {}", int{m.robot}, robot)));
         continue;
       }
-      OdometryReading& o = sample_at(m.utime).odometry[robot];
-      if (o.any()) ++st.duplicates[ch];
-      o.vx = m.vx;
-      o.vy = m.vy;
-      o.yaw_rate = m.yaw_rate;
-      o.height = m.height;
+      timed(m.utime, [&, ch, m, robot] {
+        OdometryReading& o = sample_at(m.utime).odometry[robot];
+        if (o.any()) ++st.duplicates[ch];
+        o.vx = m.vx;
+        o.vy = m.vy;
+        o.yaw_rate = m.yaw_rate;
+        o.height = m.height;
+      });
     } else if (ch == channel::kRange) {
       range_t m;
       if (!take(m)) continue;
@@ -165,40 +178,45 @@ FlightLog read_lcm_flight_log(const std::string& path) {
         warn(event_msg("range not between robots 0 and 1"));
         continue;
       }
-      FlightSample& s = sample_at(m.utime);
-      if (s.range) ++st.duplicates[ch];
-      s.range = m.range;
+      timed(m.utime, [&, ch, m] {
+        FlightSample& s = sample_at(m.utime);
+        if (s.range) ++st.duplicates[ch];
+        s.range = m.range;
+      });
     } else if (ch == channel::kGroundTruth) {
       ground_truth_t m;
       if (!take(m)) continue;
-      FlightSample& s = sample_at(m.utime);
-      if (s.truth) ++st.duplicates[ch];
-      TruthSample t;
-      t.relative = State(m.x, m.y, m.psi);
-      t.has_poses = true;
-      t.pose_i = Pose{m.pose_i[0], m.pose_i[1], m.pose_i[2], m.pose_i[3]};
-      t.pose_j = Pose{m.pose_j[0], m.pose_j[1], m.pose_j[2], m.pose_j[3]};
-      s.truth = t;
+      timed(m.utime, [&, ch, m] {
+        FlightSample& s = sample_at(m.utime);
+        if (s.truth) ++st.duplicates[ch];
+        TruthSample t;
+        t.relative = State(m.x, m.y, m.psi);
+        t.has_poses = true;
+        t.pose_i = Pose{m.pose_i[0], m.pose_i[1], m.pose_i[2], m.pose_i[3]};
+        t.pose_j = Pose{m.pose_j[0], m.pose_j[1], m.pose_j[2], m.pose_j[3]};
+        s.truth = t;
+      });
     } else if (ch == channel::kTrialMeta) {
       trial_meta_t m;
       if (!take(m)) continue;
       if (!log.meta) log.meta = to_record(m);
     } else if (ch == channel::kVelocityCommand) {
       velocity_command_t m;
-      if (take(m)) log.commands.push_back(to_record(m));
+      if (take(m)) timed(m.utime, [&log, r = to_record(m)] { log.commands.push_back(r); });
     } else if (ch == channel::kControllerStatus) {
       controller_status_t m;
-      if (take(m)) log.statuses.push_back(to_record(m));
+      if (take(m)) timed(m.utime, [&log, r = to_record(m)] { log.statuses.push_back(r); });
     } else if (ch == channel::kFormationReference) {
       formation_reference_t m;
-      if (take(m)) log.references.push_back(to_record(m));
+      if (take(m)) timed(m.utime, [&log, r = to_record(m)] { log.references.push_back(r); });
     } else if (ch == channel::kRelativeEstimate) {
       relative_estimate_t m;
-      if (take(m)) log.estimates.push_back(to_record(m));
+      if (take(m)) timed(m.utime, [&log, r = to_record(m)] { log.estimates.push_back(r); });
     } else {
       ++st.other_channels[ch];
     }
   }
+  stray.finish();
   note_damage();
   st.truncated = reader->truncated();
   bool any_odometry = false;

@@ -10,6 +10,7 @@
 #include "lcm_messages.hpp"
 #include "obsloc/io/channels.hpp"
 #include "obsloc/io/event_log.hpp"
+#include "stray_times.hpp"
 
 namespace obsloc {
 namespace {
@@ -62,6 +63,7 @@ SwarmFlightLog read_swarm_lcm_log(const std::string& path) {
     return s;
   };
   EventLogEvent ev;
+  StrayTimeFilter stray;
   while (reader->next(ev)) {
     ++st.lines;
     const std::string& ch = ev.channel;
@@ -81,6 +83,15 @@ SwarmFlightLog read_swarm_lcm_log(const std::string& path) {
       }
       return true;
     };
+    // A time-stamped message waits until the events after it show whether its time fits the
+    // recording's clock (stray_times.hpp).
+    auto timed = [&](std::int64_t utime, StrayTimeFilter::Apply apply) {
+      stray.push(utime, std::move(apply),
+                 [&st, &warn, &path, ch, index = ev.index, offset = ev.offset, utime](std::int64_t clock) {
+                   ++st.invalid[ch];
+                   warn(stray_time_message(path, index, offset, ch, utime, clock));
+                 });
+    };
     if (const int robot = odometry_robot(ch); robot >= 0) {
       odometry_t m;
       if (!take(m)) continue;
@@ -89,26 +100,30 @@ SwarmFlightLog read_swarm_lcm_log(const std::string& path) {
         warn(event_msg(fmt::format("robot {} on the channel of robot {}", int{m.robot}, robot)));
         continue;
       }
-      log.robots = std::max(log.robots, robot + 1);
-      SwarmFlightSample& s = sample_at(m.utime);
-      if (s.odometry.size() <= static_cast<std::size_t>(robot)) s.odometry.resize(static_cast<std::size_t>(robot) + 1);
-      if (s.odometry[static_cast<std::size_t>(robot)]) ++st.duplicates[ch];
-      s.odometry[static_cast<std::size_t>(robot)] = to_record(m);
+      timed(m.utime, [&, ch, m, robot] {
+        log.robots = std::max(log.robots, robot + 1);
+        SwarmFlightSample& s = sample_at(m.utime);
+        if (s.odometry.size() <= static_cast<std::size_t>(robot)) s.odometry.resize(static_cast<std::size_t>(robot) + 1);
+        if (s.odometry[static_cast<std::size_t>(robot)]) ++st.duplicates[ch];
+        s.odometry[static_cast<std::size_t>(robot)] = to_record(m);
+      });
     } else if (ch == channel::kRange) {
       range_t m;
       if (!take(m)) continue;
       RangeRecord r = to_record(m);
       if (r.from_robot > r.to_robot) std::swap(r.from_robot, r.to_robot);
-      sample_at(m.utime).ranges.push_back(r);
+      timed(m.utime, [&, r] { sample_at(r.utime).ranges.push_back(r); });
     } else if (ch == channel::kSwarmGroundTruth) {
       swarm_truth_t m;
       if (!take(m)) continue;
-      SwarmFlightSample& s = sample_at(m.utime);
-      if (s.truth) ++st.duplicates[ch];
-      s.truth = to_record(m);
+      timed(m.utime, [&, ch, m] {
+        SwarmFlightSample& s = sample_at(m.utime);
+        if (s.truth) ++st.duplicates[ch];
+        s.truth = to_record(m);
+      });
     } else if (ch == channel::kSwarmEstimate) {
       swarm_estimate_t m;
-      if (take(m)) log.estimates.push_back(to_record(m));
+      if (take(m)) timed(m.utime, [&log, r = to_record(m)] { log.estimates.push_back(r); });
     } else if (ch == channel::kTrialMeta) {
       trial_meta_t m;
       if (take(m) && !log.meta) log.meta = to_record(m);
@@ -116,6 +131,7 @@ SwarmFlightLog read_swarm_lcm_log(const std::string& path) {
       ++st.other_channels[ch];
     }
   }
+  stray.finish();
   for (const EventLogDamage& d : reader->damage()) {
     st.damage.push_back({d.offset, d.events_before, d.skipped, d.at_end, d.what});
     warn(d.describe(path));
