@@ -85,9 +85,19 @@ TEST(BadInputConfig, OutOfRangeAndInconsistentValues) {
       {"nmpc:\n  line_search_iterations: -1\n", {"u.yaml:2:", "'nmpc.line_search_iterations'", "'-1' is outside [0, 1000]"}},
       {"trial:\n  dt: 0\n", {"u.yaml:2:", "'trial.dt'", "'0' must be > 0"}},
       {"trial:\n  duration: 0.001\n", {"u.yaml:2:", "'trial.duration'", "value '0.001' is shorter than one step (trial.dt = 0.01 s)"}},
+      // issue 20, item 3: a 0-step trial, a vector::reserve / bad_alloc, hours without progress
+      {"trial:\n  dt: 1.0e-300\n", {"u.yaml:2:", "'trial.dt'", "value '1.0e-300' is below 0.0001 s, the shortest step"}},
+      {"trial:\n  dt: 1.0e-8\n", {"u.yaml:2:", "'trial.dt'", "'1.0e-8' is below 0.0001 s"}},
+      {"trial:\n  dt: 0.0001\n  duration: 1001\n", {"u.yaml:3:", "'trial.duration'", "value '1001' is 10010000 steps of trial.dt = 0.0001 s, more than 10000000"}},
+      {"trial:\n  duration: 100000.5\n", {"u.yaml:2:", "'trial.duration'", "10000050 steps of trial.dt = 0.01 s"}},
       {"estimator:\n  bearings: 3.5\n", {"u.yaml:2:", "'estimator.bearings'", "whole number"}},
       {"sim:\n  range_noise_std: -0.1\n", {"u.yaml:2:", "'-0.1' is outside [0, 10]"}},
   });
+}
+
+TEST(BadInputConfig, TheStepBoundsThemselvesAreAccepted) {
+  EXPECT_EQ(load_config_text("trial:\n  duration: 100000\n", "u.yaml").config.trial.steps(), 10'000'000);
+  EXPECT_EQ(load_config_text("trial:\n  dt: 0.0001\n  duration: 1\n", "u.yaml").config.trial.steps(), 10'000);
 }
 
 TEST(BadInputConfig, EmptyGarbageAndNonMappingFiles) {

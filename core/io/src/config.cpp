@@ -252,10 +252,20 @@ void read_faults(const Reader& r, double dt, FaultParams& f) {
 Config read_config(const Reader& r) {
   Config c;
   c.trial.dt = r.positive("trial.dt", 1.0);
+  if (c.trial.dt < kMinTrialDt) {
+    r.fail("trial.dt", r.value("trial.dt"),
+           fmt::format("is below {} s, the shortest step (messages are stamped in microseconds)",
+                       kMinTrialDt));
+  }
   c.trial.duration = r.positive("trial.duration", 1e6);
   if (c.trial.duration < c.trial.dt) {
     r.fail("trial.duration", r.value("trial.duration"),
            fmt::format("is shorter than one step (trial.dt = {} s)", c.trial.dt));
+  }
+  if (const double steps = std::round(c.trial.duration / c.trial.dt); steps > static_cast<double>(kMaxTrialSteps)) {
+    r.fail("trial.duration", r.value("trial.duration"),
+           fmt::format("is {:.0f} steps of trial.dt = {} s, more than {} (a trial keeps every step: "
+                       "a longer step or a shorter trial)", steps, c.trial.dt, kMaxTrialSteps));
   }
 
   c.sim.dt = c.trial.dt;

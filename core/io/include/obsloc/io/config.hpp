@@ -21,6 +21,12 @@ namespace obsloc {
 
 // Every struct's initialisers are default.yaml's values (obsloc/config/defaults.hpp, generated
 // from it); read_config fills them from the merged YAML, with each key's bounds.
+// The bounds a configuration is checked against: the shortest step (message times are whole
+// microseconds) and the most steps in one trial (every step is kept: about 60 bytes a step in
+// memory, more in a log).
+inline constexpr double kMinTrialDt = 1e-4;
+inline constexpr long kMaxTrialSteps = 10'000'000;
+
 struct TrialParams {
   double dt = defaults::trial::dt;              // s
   double duration = defaults::trial::duration;  // s
