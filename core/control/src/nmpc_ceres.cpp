@@ -47,6 +47,18 @@ ceres::Problem::Options problem_options() {
 
 }  // namespace
 
+std::unique_ptr<StageCost> make_stage_cost(const NmpcProblem& problem, int k) {
+  const NmpcParams& p = problem.params();
+  auto stage = std::make_unique<StageCost>(
+      std::make_unique<DynamicsConstraint>(problem.data(), p.dt, p.dynamics_weight));  // 8b
+  for (const NmpcTerm& term : problem.terms()) {
+    if (term.reads == NmpcReads::kStateInput || term.reads == NmpcReads::kNextState) {
+      stage->add(make_residual(term, problem, k), term.reads);
+    }
+  }
+  return stage;
+}
+
 NmpcCeresSolver::NmpcCeresSolver(NmpcProblem& problem)
     : problem_(problem), ceres_(std::make_unique<ceres::Problem>(problem_options())) {
   const int n = problem.horizon();
@@ -73,15 +85,8 @@ NmpcCeresSolver::NmpcCeresSolver(NmpcProblem& problem)
     }
   }
   for (int k = 0; k < n; ++k) {
-    auto stage = std::make_unique<StageCost>(
-        std::make_unique<DynamicsConstraint>(problem.data(), p.dt, p.dynamics_weight));  // 8b
-    for (const NmpcTerm& term : terms) {
-      if (term.reads == NmpcReads::kStateInput || term.reads == NmpcReads::kNextState) {
-        stage->add(make_residual(term, problem, k), term.reads);
-      }
-    }
-    ceres_->AddResidualBlock(stage.release(), nullptr, plan.x[k].data(), plan.u[k].data(),
-                             plan.x[k + 1].data());
+    ceres_->AddResidualBlock(make_stage_cost(problem, k).release(), nullptr, plan.x[k].data(),
+                             plan.u[k].data(), plan.x[k + 1].data());
     for (const NmpcTerm& term : terms) {
       if (term.reads == NmpcReads::kInputPair && k > 0) {
         ceres_->AddResidualBlock(make_residual(term, problem, k).release(), nullptr,
@@ -100,11 +105,23 @@ NmpcCeresSolver::NmpcCeresSolver(NmpcProblem& problem)
 NmpcCeresSolver::~NmpcCeresSolver() = default;
 
 NmpcSolveReport NmpcCeresSolver::solve(const NmpcParams& settings) {
-  NmpcSolveReport report;
   if (!problem_.plan().x[0].allFinite()) {
+    NmpcSolveReport report;
     report.termination = "non-finite initial state";
     return report;
   }
+  NmpcSolveReport report = solve_nmpc_problem(*ceres_, ordering_, settings);
+  if (report.ok && !problem_.plan().is_finite()) {
+    report.ok = false;
+    report.termination = "non-finite plan";
+  }
+  return report;
+}
+
+NmpcSolveReport solve_nmpc_problem(ceres::Problem& problem,
+                                   const std::shared_ptr<ceres::OrderedGroups<double*>>& ordering,
+                                   const NmpcParams& settings) {
+  NmpcSolveReport report;
   ceres::Solver::Options options;
   options.minimizer_type = ceres::TRUST_REGION;
   options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -119,13 +136,13 @@ NmpcSolveReport NmpcCeresSolver::solve(const NmpcParams& settings) {
   options.line_search_interpolation_type =
       settings.line_search_interpolation == "quadratic" ? ceres::QUADRATIC : ceres::CUBIC;
   options.num_threads = 1;
-  options.linear_solver_ordering = ordering_;
+  options.linear_solver_ordering = ordering;
   const bool progress = std::getenv("OBSLOC_CERES_PROGRESS") != nullptr;
   options.logging_type = progress ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
   options.minimizer_progress_to_stdout = progress;
   ceres::Solver::Summary summary;
   const auto start = std::chrono::steady_clock::now();
-  ceres::Solve(options, ceres_.get(), &summary);
+  ceres::Solve(options, &problem, &summary);
   report.solve_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   report.iterations = static_cast<int>(summary.iterations.size()) - 1;
@@ -136,7 +153,7 @@ NmpcSolveReport NmpcCeresSolver::solve(const NmpcParams& settings) {
   report.termination = ceres::TerminationTypeToString(summary.termination_type);
   report.cost = 2.0 * summary.final_cost;
   const bool usable = summary.IsSolutionUsable();
-  report.ok = usable && std::isfinite(report.cost) && problem_.plan().is_finite();
+  report.ok = usable && std::isfinite(report.cost);
   if (!usable) {
     report.termination += ": " + summary.message;
   } else if (!report.ok) {

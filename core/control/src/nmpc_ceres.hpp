@@ -21,6 +21,19 @@ class OrderedGroups;
 
 namespace obsloc {
 
+class StageCost;
+
+// Stage k's residual block: 8b, then the problem's terms that read p_k and u_k or p_{k+1}
+// (J_O, J_C, 8d, 8f), in the order of problem.terms(); it reads problem.data().
+std::unique_ptr<StageCost> make_stage_cost(const NmpcProblem& problem, int k);
+
+// One Solve of a built NMPC problem with the solver settings of `settings` (the options
+// every NMPC uses: LM, sparse normal Cholesky, one thread, the line search); ok: Ceres'
+// Summary::IsSolutionUsable() and a finite cost (the caller checks its plan is finite).
+NmpcSolveReport solve_nmpc_problem(ceres::Problem& problem,
+                                   const std::shared_ptr<ceres::OrderedGroups<double*>>& ordering,
+                                   const NmpcParams& settings);
+
 class NmpcCeresSolver {
  public:
   // `problem` outlives the solver; its terms are those at construction.

@@ -82,17 +82,6 @@ bool CoordinationCost::Evaluate(double const* const* p, double* r, double** J) c
   return true;
 }
 
-SmoothingCost::SmoothingCost(double w_U) : sqrt_w_(std::sqrt(w_U)) {}
-
-bool SmoothingCost::Evaluate(double const* const* p, double* r, double** J) const {
-  for (int i = 0; i < 4; ++i) r[i] = sqrt_w_ * (p[1][i] - p[0][i]);
-  if (J == nullptr) return true;
-  using RowMajor4x4 = Eigen::Matrix<double, 4, 4, Eigen::RowMajor>;
-  if (J[0] != nullptr) Eigen::Map<RowMajor4x4>{J[0]} = -sqrt_w_ * RowMajor4x4::Identity();
-  if (J[1] != nullptr) Eigen::Map<RowMajor4x4>{J[1]} = sqrt_w_ * RowMajor4x4::Identity();
-  return true;
-}
-
 PositionBoundConstraint::PositionBoundConstraint(const NmpcStepData& data, int k, double weight)
     : data_(data), k_(k), sqrt_w_(std::sqrt(weight)) {}
 

@@ -5,6 +5,7 @@
 // residuals read from the problem's NmpcStepData, which outlives them.
 #pragma once
 
+#include <cmath>
 #include <memory>
 #include <vector>
 
@@ -63,16 +64,27 @@ class CoordinationCost final : public ceres::SizedCostFunction<2, 2> {
   int k_;
 };
 
-// J_U (eq. 12): sqrt(w_U) (u_k - u_{k-1}), the input smoothing cost. Parameters: u_{k-1}, u_k.
-class SmoothingCost final : public ceres::SizedCostFunction<4, 4, 4> {
+// J_U (eq. 12): sqrt(w_U) (u_k - u_{k-1}), the input smoothing cost, over an input of
+// kInputs velocities (the pair's 4; a swarm's 2M). Parameters: u_{k-1}, u_k.
+template <int kInputs>
+class InputSmoothingCost final : public ceres::SizedCostFunction<kInputs, kInputs, kInputs> {
  public:
-  explicit SmoothingCost(double w_U);
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
+  explicit InputSmoothingCost(double w_U) : sqrt_w_(std::sqrt(w_U)) {}
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    for (int i = 0; i < kInputs; ++i) r[i] = sqrt_w_ * (p[1][i] - p[0][i]);
+    if (J == nullptr) return true;
+    using RowMajor = Eigen::Matrix<double, kInputs, kInputs, Eigen::RowMajor>;
+    if (J[0] != nullptr) Eigen::Map<RowMajor>{J[0]} = -sqrt_w_ * RowMajor::Identity();
+    if (J[1] != nullptr) Eigen::Map<RowMajor>{J[1]} = sqrt_w_ * RowMajor::Identity();
+    return true;
+  }
 
  private:
   double sqrt_w_;
 };
+
+// The pair's J_U, on u_k = [v_i^x, v_i^y, v_j^x, v_j^y].
+using SmoothingCost = InputSmoothingCost<4>;
 
 // 8d as a penalty: sqrt(w) max(0, d - ||p_k||), d the planned safe distance. Parameters: p_k.
 class SafeDistanceConstraint final : public ceres::SizedCostFunction<1, 2> {
