@@ -24,6 +24,10 @@ struct TaskParams {
 class Task {
  public:
   explicit Task(const TaskParams& params) : params_(params) {}
+  // The task of one slot of a formation around robot i: the reference turned by
+  // `slot_angle` (rad) about robot i (a swarm's followers on a regular polygon, their
+  // circles phase-shifted alike: formation_slot_angle).
+  Task(const TaskParams& params, double slot_angle) : params_(params), slot_angle_(slot_angle) {}
   bool active() const { return params_.scenario == "formation"; }
   double weight() const { return active() ? params_.w_C : 0.0; }
   // Reference relative position p~ at time t (s).
@@ -32,6 +36,12 @@ class Task {
 
  private:
   TaskParams params_;
+  double slot_angle_ = 0.0;
 };
+
+// Follower k's slot (k = 1..robots-1) in the swarm's formation: the paper's reference
+// turned by 2 pi (k - 1) / (robots - 1), a regular polygon around robot 0 (follower 1 on
+// the paper's point).
+double formation_slot_angle(int follower, int robots);
 
 }  // namespace obsloc
