@@ -85,12 +85,13 @@ TEST(BadInputMessages, EstimatorNodeDropsAnAbsurdRangeAndSurvivesATimeFarAhead) 
   EXPECT_TRUE(rec.got.back().range_used);
 
   // A time 30 years ahead (a corrupt or jumped clock): predicting through it in 10-ms
-  // sub-steps would take days; the node starts a fresh filter there instead.
+  // sub-steps would take days; once the next messages confirm it, the node starts a fresh
+  // filter there instead (the first step on the new clock confirms it and is dropped).
   const std::int64_t far = 30000 + 1'000'000'000'000'000;
   step(far, 2.0);
   step(far + 10000, 2.0);
   EXPECT_EQ(est.report()["clock_resets"].get<long>(), 1);
-  ASSERT_EQ(rec.got.size(), 5u);
+  ASSERT_EQ(rec.got.size(), 4u);
   EXPECT_EQ(rec.got.back().utime, far + 10000);
   EXPECT_TRUE(std::isfinite(rec.got.back().x));
   bool said = false;

@@ -236,10 +236,48 @@ TEST(LiveNodes, EstimatorRestartsOnAClockReset) {
     publish(lcm, "RANGE", range_message(u, 2.0));
     bus.handle_pending();
   }
+  // The restart is confirmed by the fourth message on the new clock (three agreeing, the
+  // clock advanced): the step at 0.01 s is dropped, the new filter starts at 0.02 s.
   const auto e = rec.get<relative_estimate_t>("RELATIVE_ESTIMATE");
-  ASSERT_EQ(e.size(), 4u);
-  EXPECT_EQ(e[2].utime, 10000);
+  ASSERT_EQ(e.size(), 3u);
+  EXPECT_EQ(e[2].utime, 20000);
   EXPECT_EQ(est.report()["clock_resets"].get<long>(), 1);
+  EXPECT_EQ(at(est.counts().invalid, "RANGE"), 1);
+}
+
+// Issue 20, item 2: one odometry stamped two hours ahead (or one from a restarted clock) moved
+// the clock there and back, two new filters; now it is dropped and the estimates are those of
+// the same stream without it.
+TEST(LiveNodes, OneStrayTimeStampDoesNotMoveTheEstimatorsClock) {
+  const LoadedConfig cfg = config_for(10.0);
+  auto run = [&](bool strays) {
+    LcmBus bus("memq://");
+    lcm::LCM& lcm = bus.native();
+    Recorder rec(lcm, {"RELATIVE_ESTIMATE"});
+    EstimatorNode est(bus, cfg.config, EstimatorNodeOptions{});
+    for (int k = 0; k < 60; ++k) {
+      const std::int64_t u = 5'000'000 + k * 10'000;
+      if (strays && k == 20) publish(lcm, "ODOMETRY_I", odometry_message(u + 7'200'000'000, 0, 0.5, 0.0, 0.0, 1.0));
+      if (strays && k == 40) publish(lcm, "ODOMETRY_J", odometry_message(10'000, 1, 0.0, 0.5, 0.0, 1.0));
+      publish(lcm, "ODOMETRY_I", odometry_message(u, 0, 0.5, 0.1 * (k % 3), 0.0, 1.0));
+      publish(lcm, "ODOMETRY_J", odometry_message(u, 1, 0.0, 0.5, 0.0, 1.0));
+      publish(lcm, "RANGE", range_message(u, 2.0 + 0.01 * k));
+      bus.handle_pending();
+    }
+    EXPECT_EQ(est.report()["clock_resets"].get<long>(), 0);
+    EXPECT_EQ(at(est.counts().invalid, "ODOMETRY_I"), strays ? 1 : 0);
+    EXPECT_EQ(at(est.counts().invalid, "ODOMETRY_J"), strays ? 1 : 0);
+    return rec.get<relative_estimate_t>("RELATIVE_ESTIMATE");
+  };
+  const auto clean = run(false);
+  const auto with_strays = run(true);
+  ASSERT_EQ(clean.size(), 60u);
+  ASSERT_EQ(with_strays.size(), clean.size());
+  for (std::size_t k = 0; k < clean.size(); ++k) {
+    EXPECT_EQ(with_strays[k].utime, clean[k].utime);
+    EXPECT_EQ(with_strays[k].x, clean[k].x) << k;
+    EXPECT_EQ(with_strays[k].psi, clean[k].psi) << k;
+  }
 }
 
 TEST(LiveNodes, ControllerDropsBadEstimatesAndFailsSafe) {

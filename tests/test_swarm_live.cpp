@@ -284,6 +284,36 @@ TEST(SwarmLive, SimPublishesEveryRobotAndHoldsTheLastGoodCommand) {
   EXPECT_NEAR(std::hypot(last.poses[0].x - first.poses[0].x, last.poses[0].y - first.poses[0].y), 1.0, 1e-9);
 }
 
+// Issue 20, item 2, for the swarm's estimator: one odometry two hours ahead does not move
+// the clock; a clock that the following messages confirm does.
+TEST(SwarmLive, OneStrayTimeStampDoesNotMoveTheEstimatorsClock) {
+  const LoadedConfig cfg = swarm_config(3, "all", "joint", 10.0);
+  LcmBus bus("memq://");
+  lcm::LCM& lcm = bus.native();
+  Recorder rec(lcm, {"SWARM_ESTIMATE"});
+  SwarmEstimatorNode est(bus, cfg.config, EstimatorNodeOptions{});
+  auto step = [&](std::int64_t u) {
+    for (int r = 0; r < 3; ++r) send(lcm, channel::odometry(r), OdometryRecord{u, r, 0.1 * r, 0.2, 0.0, 1.0});
+    send(lcm, "RANGE", RangeRecord{u, 0, 2, 2.0});
+    bus.handle_pending();
+  };
+  for (int k = 0; k < 10; ++k) step(k * 10000);
+  send(lcm, "ODOMETRY_J2", OdometryRecord{7'200'000'000, 2, 0.0, 0.0, 0.0, 1.0});
+  for (int k = 10; k < 20; ++k) step(k * 10000);
+  EXPECT_EQ(est.report()["clock_resets"].get<long>(), 0);
+  EXPECT_EQ(at(est.counts().invalid, "ODOMETRY_J2"), 1);
+  auto e = rec.get<swarm_estimate_t>("SWARM_ESTIMATE");
+  ASSERT_EQ(e.size(), 20u);
+  EXPECT_EQ(e.back().utime, 190000);
+  // A jump the next steps confirm: a new filter there, from the first message of the second
+  // step on the new clock (the first step's four messages agree but do not advance).
+  for (int k = 0; k < 3; ++k) step(7'200'000'000 + k * 10000);
+  EXPECT_EQ(est.report()["clock_resets"].get<long>(), 1);
+  e = rec.get<swarm_estimate_t>("SWARM_ESTIMATE");
+  ASSERT_EQ(e.size(), 22u);
+  EXPECT_EQ(e[20].utime, 7'200'010'000);
+}
+
 TEST(SwarmLive, EstimatorDropsAndCountsBadMessagesAndKeepsGoing) {
   const LoadedConfig cfg = swarm_config(4, "all", "joint", 10.0);
   LcmBus bus("memq://");

@@ -4,6 +4,7 @@ configure_file(include/obsloc/app/version.hpp.in
   ${CMAKE_CURRENT_BINARY_DIR}/include/obsloc/app/version.hpp @ONLY)
 add_library(obsloc_app STATIC
   src/campaign.cpp
+  src/clock_jump_guard.cpp
   src/controller_factory.cpp
   src/failsafe_timer.cpp
   src/live_node_parts.cpp

@@ -28,6 +28,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "obsloc/app/clock_jump_guard.hpp"
 #include "obsloc/app/failsafe_timer.hpp"
 #include "obsloc/control/controller.hpp"
 #include "obsloc/control/task.hpp"
@@ -161,6 +162,7 @@ class EstimatorNode {
   long held_odometry_[2] = {0, 0};
   long closed_by_wait_ = 0;
   long clock_resets_ = 0;
+  ClockJumpGuard clock_guard_;  // a clock jump only when the next messages confirm it
   long estimates_ = 0;
 };
 

@@ -22,6 +22,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "obsloc/app/clock_jump_guard.hpp"
 #include "obsloc/app/failsafe_timer.hpp"
 #include "obsloc/app/live_nodes.hpp"
 #include "obsloc/control/swarm_random_controller.hpp"
@@ -142,6 +143,7 @@ class SwarmEstimatorNode {
   long prediction_substeps_ = 0;
   long closed_by_wait_ = 0;
   long clock_resets_ = 0;
+  ClockJumpGuard clock_guard_;  // a clock jump only when the next messages confirm it
   long estimates_ = 0;
 };
 
