@@ -2,6 +2,8 @@
 # the observability NMPC. Ceres is private to it: its headers appear in no public header.
 # The NMPC in parts: nmpc_problem (what is solved, no solver in it), nmpc_warm_start,
 # nmpc_costs (the residuals), nmpc_ceres (the Ceres back end), nmpc (the controller).
+# The swarm NMPC on the pair's parts: swarm_nmpc_costs (the pair residuals on the swarm's
+# blocks, 8d between followers), swarm_nmpc_ceres, swarm_nmpc (the controller).
 add_library(obsloc_control STATIC
   src/nmpc.cpp
   src/nmpc_ceres.cpp
@@ -9,6 +11,9 @@ add_library(obsloc_control STATIC
   src/nmpc_problem.cpp
   src/nmpc_warm_start.cpp
   src/random_controller.cpp
+  src/swarm_nmpc.cpp
+  src/swarm_nmpc_ceres.cpp
+  src/swarm_nmpc_costs.cpp
   src/swarm_random_controller.cpp
   src/task.cpp)
 target_include_directories(obsloc_control PUBLIC include PRIVATE src)

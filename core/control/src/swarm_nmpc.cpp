@@ -1,0 +1,216 @@
+// The swarm NMPC controller: per follower the pair's step data (8c, R(psi), 8f, J_C of its
+// slot) and warm start on its pair view [v_0, v_f] of the swarm's inputs, one Ceres solve
+// over all of them, the fallback and the diagnostics.
+#include "obsloc/control/swarm_nmpc.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "nmpc_costs.hpp"
+#include "nmpc_problem.hpp"
+#include "nmpc_warm_start.hpp"
+#include "obsloc/control/task.hpp"
+#include "obsloc/model/observability.hpp"
+#include "obsloc/model/relative_model.hpp"
+#include "obsloc/model/rotation.hpp"
+#include "swarm_nmpc_ceres.hpp"
+
+namespace obsloc {
+
+SwarmNmpcController::SwarmNmpcController(const NmpcParams& params, int robots, double control_dt)
+    : params_(params), robots_(robots) {
+  if (robots < 3 || robots > kMaxRobots) {
+    throw std::invalid_argument("swarm NMPC: " + std::to_string(robots) +
+                                " robots (3 to 8; 2 is the pair's NMPC)");
+  }
+  if (params_.warm_start_states != "shift" && params_.warm_start_states != "roll_out") {
+    throw std::invalid_argument("NMPC: warm_start_states '" + params_.warm_start_states +
+                                "' is not one of: shift, roll_out");
+  }
+  for (int f = 1; f < robots; ++f) {
+    problems_.push_back(std::make_unique<NmpcProblem>(params_));
+    warm_starts_.push_back(std::make_unique<NmpcWarmStart>(params_, control_dt));
+  }
+  // The pair's cold start for follower 1 (crossing velocities at half speed); each other
+  // follower's velocity turned by its slot angle, so that no two followers start parallel.
+  u_.assign(static_cast<std::size_t>(params_.horizon), Eigen::VectorXd::Zero(2 * robots));
+  const double v = 0.5 * params_.v_max;
+  for (auto& uk : u_) {
+    uk[0] = v;
+    for (int f = 1; f < robots; ++f) {
+      const double a = formation_slot_angle(f, robots);
+      uk[2 * f] = -std::sin(a) * v;
+      uk[2 * f + 1] = std::cos(a) * v;
+    }
+  }
+  to_pair_inputs();
+}
+
+SwarmNmpcController::~SwarmNmpcController() = default;
+
+const std::vector<Eigen::Vector3d>& SwarmNmpcController::planned_states(int follower) const {
+  return problems_.at(static_cast<std::size_t>(follower - 1))->plan().x;
+}
+
+void SwarmNmpcController::to_pair_inputs() {
+  for (std::size_t f = 0; f < problems_.size(); ++f) {
+    auto& pair_u = problems_[f]->plan().u;
+    const Eigen::Index col = 2 * static_cast<Eigen::Index>(f + 1);
+    for (std::size_t k = 0; k < u_.size(); ++k) {
+      pair_u[k] << u_[k][0], u_[k][1], u_[k][col], u_[k][col + 1];
+    }
+  }
+}
+
+void SwarmNmpcController::from_pair_inputs() {
+  for (std::size_t f = 0; f < problems_.size(); ++f) {
+    const auto& pair_u = problems_[f]->plan().u;
+    const Eigen::Index col = 2 * static_cast<Eigen::Index>(f + 1);
+    for (std::size_t k = 0; k < u_.size(); ++k) {
+      if (f == 0) u_[k].head<2>() = pair_u[k].head<2>();
+      u_[k].segment<2>(col) = pair_u[k].tail<2>();
+    }
+  }
+}
+
+NmpcSolveReport SwarmNmpcController::solve_at(const SwarmControllerInput& in, bool shift) {
+  const std::size_t followers = problems_.size();
+  if (in.estimates.size() != followers || in.covariances.size() != followers) {
+    throw std::invalid_argument("swarm NMPC: one estimate and covariance per follower");
+  }
+  bool changed = false;
+  std::vector<Eigen::Vector3d> planned_x0(followers);
+  for (std::size_t f = 0; f < followers; ++f) {
+    planned_x0[f] = problems_[f]->plan().x[0];
+    std::unique_ptr<Task> slot;
+    if (in.task != nullptr) {
+      slot = std::make_unique<Task>(in.task->params(),
+                                    formation_slot_angle(static_cast<int>(f) + 1, robots_));
+    }
+    ControllerInput pair_in;
+    pair_in.step = in.step;
+    pair_in.t = in.t;
+    pair_in.estimate = in.estimates[f];
+    pair_in.covariance = in.covariances[f];
+    pair_in.task = slot.get();
+    changed = problems_[f]->set_step(pair_in) || changed;
+  }
+  if (changed || !solver_) solver_ = std::make_unique<SwarmNmpcCeresSolver>(problems_, u_);
+  // Every follower's pair view moves alike (same stages elapsed, same clip), so v_0 agrees.
+  to_pair_inputs();
+  for (std::size_t f = 0; f < followers; ++f) {
+    NmpcPlan& plan = problems_[f]->plan();
+    const bool states_moved = shift && warm_starts_[f]->move(plan, in.step, planned_x0[f]);
+    warm_starts_[f]->made_at(in.step);
+    if (!states_moved) roll_out(plan, params_.dt);
+  }
+  from_pair_inputs();
+  last_report_ = solver_->solve(params_);
+  return last_report_;
+}
+
+// Fly the moved previous plan, clipped to 8e, each follower's states rolled out with it.
+void SwarmNmpcController::fall_back() {
+  ++failures_;
+  for (std::size_t f = 0; f < problems_.size(); ++f) {
+    NmpcPlan& plan = problems_[f]->plan();
+    const auto& moved = warm_starts_[f]->moved_inputs();
+    for (std::size_t k = 0; k < plan.u.size(); ++k) {
+      plan.u[k] = moved[k].allFinite() ? clip(moved[k], params_.v_min, params_.v_max)
+                                       : Eigen::Vector4d::Zero();
+    }
+  }
+  from_pair_inputs();
+  for (auto& problem : problems_) {
+    NmpcPlan& plan = problem->plan();
+    if (plan.x[0].allFinite()) {
+      roll_out(plan, params_.dt);
+    } else {
+      for (auto& x : plan.x) x.setZero();
+    }
+  }
+}
+
+std::vector<BodyVelocity> SwarmNmpcController::command(const SwarmControllerInput& in,
+                                                       ControllerStatus& status) {
+  const NmpcSolveReport report = solve_at(in, /*shift=*/in.step > 0);
+  status.solve_ms = report.solve_ms;
+  status.iterations = report.iterations;
+  status.termination = report.termination;
+  status.fallback = !report.ok;
+  if (!report.ok) fall_back();
+  to_pair_inputs();
+  status.solver_failures = failures_;
+  status.cost = report.ok ? report.cost : (solver_ ? solver_->cost() : 0.0);
+  status.cost_observability = plan_observability_cost();
+  fill_violations(status);
+  const Eigen::VectorXd u0 = u_[0].cwiseMax(params_.v_min).cwiseMin(params_.v_max);
+  std::vector<BodyVelocity> commands(static_cast<std::size_t>(robots_), BodyVelocity::Zero());
+  for (int r = 0; r < robots_; ++r) commands[static_cast<std::size_t>(r)] << u0[2 * r], u0[2 * r + 1], 0.0;
+  double least = std::numeric_limits<double>::infinity();
+  status.f_O = 0.0;
+  for (std::size_t f = 0; f < problems_.size(); ++f) {
+    const Eigen::Index col = 2 * static_cast<Eigen::Index>(f + 1);
+    const PlanarInput v(u0[0], u0[1], u0[col], u0[col + 1]);
+    const double fo = in.estimates[f].allFinite() ? f_O(in.estimates[f], v) : 0.0;
+    if (std::abs(fo) < least) {
+      least = std::abs(fo);
+      status.f_O = fo;
+    }
+  }
+  return commands;
+}
+
+// J_O of the plan through the residual the solver uses, summed over the 0-f pairs.
+double SwarmNmpcController::plan_observability_cost() const {
+  double j = 0.0;
+  for (const auto& problem : problems_) {
+    const ObservabilityCost j_o(problem->data(), params_.a_O, params_.eps_O, params_.w_O,
+                                params_.observability_distance_power);
+    const NmpcPlan& plan = problem->plan();
+    for (int k = 0; k < params_.horizon; ++k) {
+      const double* blocks[2] = {plan.x[k].data(), plan.u[k].data()};
+      double r = 0.0;
+      j_o.Evaluate(blocks, &r, nullptr);
+      j += r * r;
+    }
+  }
+  return j;
+}
+
+// The largest violations over every follower: 8b's gaps, 8d's shortfall under d_safe (to
+// robot 0 and between followers), 8f's excursion from the box [p_min, p_max].
+void SwarmNmpcController::fill_violations(ControllerStatus& status) const {
+  double dyn = 0.0, dsafe = 0.0, pos = 0.0;
+  for (const auto& problem : problems_) {
+    const auto& x = problem->plan().x;
+    const auto& u = problem->plan().u;
+    for (int k = 0; k < params_.horizon; ++k) {
+      const Eigen::Vector4d& v = u[k];
+      const Eigen::Vector2d v_rel = relative_velocity(Rotation2d(x[k][2]), v[0], v[1], v[2], v[3]);
+      const Eigen::Vector3d f(v_rel[0], v_rel[1], 0.0);
+      dyn = std::max(dyn, (x[k + 1] - x[k] - f * params_.dt).cwiseAbs().maxCoeff());
+    }
+    for (int k = 1; k <= params_.horizon; ++k) {
+      dsafe = std::max(dsafe, params_.d_safe - x[k].head<2>().norm());
+      for (int i = 0; i < 2; ++i) pos = std::max({pos, x[k][i] - params_.p_max, params_.p_min - x[k][i]});
+    }
+  }
+  for (std::size_t a = 0; a < problems_.size(); ++a) {
+    for (std::size_t b = a + 1; b < problems_.size(); ++b) {
+      const auto& xa = problems_[a]->plan().x;
+      const auto& xb = problems_[b]->plan().x;
+      for (int k = 1; k <= params_.horizon; ++k) {
+        dsafe = std::max(dsafe, params_.d_safe - (xb[k] - xa[k]).head<2>().norm());
+      }
+    }
+  }
+  status.max_violation_dynamics = dyn;
+  status.max_violation_d_safe = std::max(0.0, dsafe);
+  status.max_violation_position = std::max(0.0, pos);
+}
+
+}  // namespace obsloc

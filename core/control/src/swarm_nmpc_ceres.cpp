@@ -1,0 +1,120 @@
+// The swarm NMPC problem on Ceres: its blocks and residuals; Solve as the pair's.
+#include "swarm_nmpc_ceres.hpp"
+
+#include <stdexcept>
+#include <string>
+
+#include <ceres/ceres.h>
+
+#include "nmpc_ceres.hpp"
+#include "nmpc_costs.hpp"
+#include "swarm_nmpc_costs.hpp"
+
+namespace obsloc {
+namespace {
+
+bool has_term(const NmpcProblem& problem, NmpcTermKind kind) {
+  for (const NmpcTerm& term : problem.terms()) {
+    if (term.kind == kind) return true;
+  }
+  return false;
+}
+
+ceres::Problem::Options problem_options() {
+  ceres::Problem::Options options;
+  options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+  options.enable_fast_removal = false;
+  return options;
+}
+
+}  // namespace
+
+SwarmNmpcCeresSolver::SwarmNmpcCeresSolver(std::vector<std::unique_ptr<NmpcProblem>>& followers,
+                                           std::vector<Eigen::VectorXd>& u)
+    : followers_(followers), u_(u), ceres_(std::make_unique<ceres::Problem>(problem_options())) {
+  if (followers.empty()) throw std::invalid_argument("swarm NMPC: no followers");
+  const NmpcProblem& first = *followers.front();
+  const NmpcParams& p = first.params();
+  const int n = first.horizon();
+  const int robots = static_cast<int>(followers.size()) + 1;
+  if (robots < 3 || u.size() != static_cast<std::size_t>(n) || u.front().size() != 2 * robots) {
+    throw std::invalid_argument("swarm NMPC: 3 or more robots, 2M inputs a stage");
+  }
+
+  for (auto& follower : followers) {
+    NmpcPlan& plan = follower->plan();
+    for (int k = 0; k <= n; ++k) ceres_->AddParameterBlock(plan.x[k].data(), 2);
+    ceres_->SetParameterBlockConstant(plan.x[0].data());  // 8c
+  }
+  // Robot r's velocity at stage k, a block of its own (follower f's stage reads v_0 and
+  // v_f only, so the Jacobian has no structural zeros for the other robots).
+  auto v = [&u](int k, int r) { return u[static_cast<std::size_t>(k)].data() + 2 * r; };
+  for (int k = 0; k < n; ++k) {
+    for (int r = 0; r < robots; ++r) {
+      ceres_->AddParameterBlock(v(k, r), 2);
+      for (int i = 0; i < 2; ++i) {  // 8e
+        ceres_->SetParameterLowerBound(v(k, r), i, p.v_min);
+        ceres_->SetParameterUpperBound(v(k, r), i, p.v_max);
+      }
+    }
+  }
+  const bool follower_d_safe = has_term(first, NmpcTermKind::kSafeDistance);
+  const bool smoothing = has_term(first, NmpcTermKind::kSmoothing);
+  for (int k = 0; k < n; ++k) {
+    for (std::size_t f = 0; f < followers.size(); ++f) {
+      NmpcPlan& plan = followers[f]->plan();
+      ceres_->AddResidualBlock(new FollowerStageCost(make_stage_cost(*followers[f], k)), nullptr,
+                               plan.x[k].data(), v(k, 0), v(k, static_cast<int>(f) + 1),
+                               plan.x[k + 1].data());
+    }
+    if (follower_d_safe) {
+      std::vector<double*> next;
+      for (auto& follower : followers) next.push_back(follower->plan().x[k + 1].data());
+      ceres_->AddResidualBlock(new FollowerSafeDistances(robots - 1, first.planned_safe_distance(),
+                                                         p.d_safe_weight),
+                               nullptr, next);
+    }
+    for (int r = 0; smoothing && k > 0 && r < robots; ++r) {  // J_U, robot by robot
+      ceres_->AddResidualBlock(new InputSmoothingCost<2>(p.w_U), nullptr, v(k - 1, r), v(k, r));
+    }
+  }
+  ordering_ = std::make_shared<ceres::ParameterBlockOrdering>();
+  for (auto& follower : followers) {
+    for (int k = 1; k <= n; ++k) ordering_->AddElementToGroup(follower->plan().x[k].data(), 0);
+  }
+  for (int k = 0; k < n; ++k) {
+    for (int r = 0; r < robots; ++r) ordering_->AddElementToGroup(v(k, r), 0);
+  }
+}
+
+SwarmNmpcCeresSolver::~SwarmNmpcCeresSolver() = default;
+
+NmpcSolveReport SwarmNmpcCeresSolver::solve(const NmpcParams& settings) {
+  for (const auto& follower : followers_) {
+    if (!follower->plan().x[0].allFinite()) {
+      NmpcSolveReport report;
+      report.termination = "non-finite initial state";
+      return report;
+    }
+  }
+  NmpcSolveReport report = solve_nmpc_problem(*ceres_, ordering_, settings);
+  bool finite = true;
+  for (const auto& uk : u_) finite = finite && uk.allFinite();
+  for (const auto& follower : followers_) {
+    for (const auto& xk : follower->plan().x) finite = finite && xk.allFinite();
+  }
+  if (report.ok && !finite) {
+    report.ok = false;
+    report.termination = "non-finite plan";
+  }
+  return report;
+}
+
+double SwarmNmpcCeresSolver::cost() const {
+  double cost = 0.0;
+  ceres_->Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+  return 2.0 * cost;
+}
+
+}  // namespace obsloc

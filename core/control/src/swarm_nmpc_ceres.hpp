@@ -1,0 +1,49 @@
+// The swarm NMPC's Ceres back end: one ceres::Problem over every follower's stages
+// (their NmpcProblem's plan and data) and the swarm's inputs, built once per set of terms.
+//
+// Parameter blocks: per follower f, p_f0..p_fN (the first two entries of its x_k; p_f0
+// constant: 8c); then per stage k each robot's velocity v_rk (2 entries of u_k, bounded:
+// 8e). Residual blocks per stage k: per follower its pair stage (FollowerStageCost: 8b, J_O,
+// J_C, 8d to robot 0, 8f), then 8d between the followers at p_{., k+1}
+// (FollowerSafeDistances), then J_U per robot (k >= 1).
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "nmpc_problem.hpp"
+#include "obsloc/control/nmpc_params.hpp"
+#include "obsloc/control/nmpc_solve_report.hpp"
+
+namespace ceres {
+class Problem;
+template <typename T>
+class OrderedGroups;
+}  // namespace ceres
+
+namespace obsloc {
+
+class SwarmNmpcCeresSolver {
+ public:
+  // `followers` (one problem per follower, in order) and `u` outlive the solver.
+  SwarmNmpcCeresSolver(std::vector<std::unique_ptr<NmpcProblem>>& followers,
+                       std::vector<Eigen::VectorXd>& u);
+  ~SwarmNmpcCeresSolver();
+  SwarmNmpcCeresSolver(const SwarmNmpcCeresSolver&) = delete;
+  SwarmNmpcCeresSolver& operator=(const SwarmNmpcCeresSolver&) = delete;
+
+  // Solves from the plan as it stands; ok as the pair's, and every follower's plan finite.
+  NmpcSolveReport solve(const NmpcParams& settings);
+  // J at the plan: the sum of the squared residuals.
+  double cost() const;
+
+ private:
+  std::vector<std::unique_ptr<NmpcProblem>>& followers_;
+  std::vector<Eigen::VectorXd>& u_;
+  std::unique_ptr<ceres::Problem> ceres_;
+  std::shared_ptr<ceres::OrderedGroups<double*>> ordering_;
+};
+
+}  // namespace obsloc
