@@ -181,14 +181,14 @@ TEST(Swarm, JointCovarianceStaysSymmetricPositiveDefinite) {
   EXPECT_GT(cross, 1e-6);
 }
 
-TEST(Swarm, SameSeedSameTrialAndTheNmpcIsRefused) {
+TEST(Swarm, SameSeedSameTrialAndAnUnknownControllerIsRefused) {
   const LoadedConfig cfg = swarm_config(3, "all", "joint", 10.0);
   TrialSpec spec;
   spec.seed = 5;
   const auto a = to_json(run_swarm_trial(cfg, spec)), b = to_json(run_swarm_trial(cfg, spec));
   auto strip = [](nlohmann::ordered_json j) { j.erase("wall_s"); return j; };
   EXPECT_EQ(strip(a), strip(b));
-  spec.controller = "nmpc";
+  spec.controller = "hover";
   EXPECT_THROW(run_swarm_trial(cfg, spec), std::invalid_argument);
 }
 

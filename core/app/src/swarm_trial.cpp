@@ -4,11 +4,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 
 #include "obsloc/app/run_meta.hpp"
 #include "obsloc/app/swarm_tally.hpp"
+#include "obsloc/control/swarm_nmpc.hpp"
 #include "obsloc/control/swarm_random_controller.hpp"
+#include "obsloc/control/task.hpp"
 #include "obsloc/estimation/joint_swarm_estimator.hpp"
 #include "obsloc/estimation/swarm_estimator.hpp"
 #include "obsloc/io/message_sink.hpp"
@@ -25,9 +28,9 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
   const Config& cfg = loaded.config;
   const int M = cfg.sim.robots;
   if (M < 3) throw std::invalid_argument("a swarm trial needs sim.robots > 2 (2 is the pair trial)");
-  if (spec.controller != "random") {
+  if (spec.controller != "random" && spec.controller != "nmpc") {
     throw std::invalid_argument("sim.robots = " + std::to_string(M) + ": controller '" +
-                                spec.controller + "' does not plan a swarm yet; use random");
+                                spec.controller + "' does not plan a swarm; use random or nmpc");
   }
   if (cfg.sim.faults.any()) throw std::invalid_argument("sim.robots > 2: sensor faults are the pair's only");
   if (spec.relative_yaw) throw std::invalid_argument("sim.robots > 2: --relative-yaw is the pair's example");
@@ -37,13 +40,17 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
   const RangeSchedule schedule(ranging_pairs(M, cfg.sim.range_pairs), cfg.sim.range_period_steps);
   SwarmSimulator sim(cfg.sim, M, schedule, cfg.nmpc.d_safe, spec.seed);
   const auto estimator = make_swarm_estimator(cfg.estimator.swarm, M, cfg.estimator, cfg.ekf);
-  SwarmRandomController controller(cfg.random, M, dt, spec.seed);
+  const bool nmpc = spec.controller == "nmpc";
+  SwarmRandomController random(cfg.random, M, dt, spec.seed);
+  std::unique_ptr<SwarmNmpcController> planner;
+  if (nmpc) planner = std::make_unique<SwarmNmpcController>(cfg.nmpc, M, dt);
+  const Task task(cfg.task);
   MessageSink sink(spec.log_path, spec.lcm_url);
-  sink.write(run_meta("random", spec.seed, spec.trial_index, loaded));
+  sink.write(run_meta(spec.controller, spec.seed, spec.trial_index, loaded));
 
   SwarmTally tally(cfg, M);
   SwarmTrialResult r;
-  r.controller = "random";
+  r.controller = spec.controller;
   r.estimator = estimator->name();
   r.range_pairs = cfg.sim.range_pairs;
   r.seed = spec.seed;
@@ -61,9 +68,26 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
     tally.poses(sim.poses());
   };
   record(0);
+  ControllerStatus status;
+  SwarmControllerInput in;
+  in.task = task.active() ? &task : nullptr;
+  std::vector<BodyVelocity> planned;
   for (std::int64_t k = 0; k < steps; ++k) {
-    const std::vector<BodyVelocity>& u = controller.command(k);
-    sink.write(SwarmCommandRecord{step_utime(k, dt), "random", u});
+    const std::int64_t utime = step_utime(k, dt);
+    if (nmpc) {
+      in.step = k;
+      in.t = static_cast<double>(k) * dt;
+      in.estimates.clear();
+      in.covariances.clear();
+      for (int f = 1; f < M; ++f) {
+        in.estimates.push_back(estimator->state(f));
+        in.covariances.push_back(estimator->covariance(f));
+      }
+      planned = planner->command(in, status);
+      sink.write(StatusRecord{utime, spec.controller, status});
+    }
+    const std::vector<BodyVelocity>& u = nmpc ? planned : random.command(k);
+    sink.write(SwarmCommandRecord{utime, spec.controller, u});
     const SwarmMeasurements m = sim.step(u);
     const std::int64_t utime_next = step_utime(k + 1, dt);
     for (int robot = 0; robot < M; ++robot) {

@@ -1,8 +1,8 @@
 // One closed-loop trial of an M-robot swarm (sim.robots > 2): swarm simulator -> shared
-// ranges -> swarm estimator -> the random baseline of ref. [16], and its metrics per
-// follower and for the swarm (docs/swarm.md), with every message logged (TRIAL_META,
-// SWARM_COMMAND, ODOMETRY_*, RANGE, SWARM_GROUND_TRUTH, SWARM_ESTIMATE; lcmtypes/README.md).
-// The swarm NMPC is not there yet: such a trial runs the random baseline.
+// ranges -> swarm estimator -> the random baseline of ref. [16] or the swarm NMPC
+// (swarm_nmpc.hpp), and its metrics per follower and for the swarm (docs/swarm.md), with
+// every message logged (TRIAL_META, SWARM_COMMAND, CONTROLLER_STATUS (NMPC), ODOMETRY_*,
+// RANGE, SWARM_GROUND_TRUTH, SWARM_ESTIMATE; lcmtypes/README.md).
 #pragma once
 
 #include <cstdint>
@@ -42,7 +42,7 @@ struct SwarmTrialResult {
 };
 
 // Runs one swarm trial (config.sim.robots > 2). Throws std::invalid_argument for what the
-// swarm cannot do yet (the NMPC, the sensor faults) and for a bad set-up; std::runtime_error
+// swarm cannot do yet (the sensor faults) and for a bad set-up; std::runtime_error
 // on I/O failure (the log is then left as .part).
 SwarmTrialResult run_swarm_trial(const LoadedConfig& config, const TrialSpec& spec);
 
