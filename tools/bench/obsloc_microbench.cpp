@@ -1,11 +1,16 @@
 // obsloc_microbench: Google Benchmark timings of the hot pieces of a control step.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
+#include <vector>
+
 #include "obsloc/estimation/range_measurement.hpp"
 #include "obsloc/io/config.hpp"
 #include "obsloc/estimation/ekf.hpp"
 #include "obsloc/estimation/ekf_bank.hpp"
 #include "obsloc/control/nmpc.hpp"
+#include "obsloc/control/swarm_nmpc.hpp"
 #include "obsloc/model/observability.hpp"
 #include "obsloc/control/random_controller.hpp"
 #include "obsloc/control/swarm_random_controller.hpp"
@@ -102,6 +107,51 @@ void BM_NmpcStep(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_NmpcStep)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMicrosecond);
+
+// One swarm NMPC control step (swarm_nmpc.hpp: warm start, one Ceres iteration over all M
+// robots) in a 40-s closed loop on the swarm simulator's truth (trial seed 1's start, the
+// controller seeing the true relative states), one iteration a step. Arg: M robots. Counters
+// over the loop's steps: the median and p99 of one command() (ms), and the mean time of
+// Ceres' parts of a solve (ms).
+void BM_SwarmNmpc(benchmark::State& state) {
+  const auto& c = config();
+  const int M = static_cast<int>(state.range(0));
+  const obsloc::RangeSchedule schedule(obsloc::ranging_pairs(M, "all"), c.sim.range_period_steps);
+  obsloc::SwarmSimulator sim(c.sim, M, schedule, c.nmpc.d_safe, 1);
+  obsloc::SwarmNmpcController nmpc(c.nmpc, M, c.trial.dt);
+  obsloc::ControllerStatus status;
+  obsloc::SwarmControllerInput in;
+  std::vector<double> ms;
+  double preprocessor = 0.0, residual = 0.0, jacobian = 0.0, linear = 0.0;
+  for (auto _ : state) {
+    in.estimates.clear();
+    in.covariances.clear();
+    for (int f = 1; f < M; ++f) {
+      in.estimates.push_back(sim.relative_truth(f));
+      in.covariances.push_back(obsloc::Covariance::Identity() * 1e-3);
+    }
+    const auto start = std::chrono::steady_clock::now();
+    const std::vector<obsloc::BodyVelocity> u = nmpc.command(in, status);
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    const obsloc::NmpcSolveReport& report = nmpc.last_report();
+    preprocessor += report.preprocessor_ms;
+    residual += report.residual_ms;
+    jacobian += report.jacobian_ms;
+    linear += report.linear_solver_ms;
+    benchmark::DoNotOptimize(sim.step(u));
+    ++in.step;
+  }
+  const double steps = static_cast<double>(ms.size());
+  state.counters["preprocessor_ms"] = preprocessor / steps;
+  state.counters["residual_ms"] = residual / steps;
+  state.counters["jacobian_ms"] = jacobian / steps;
+  state.counters["linear_solver_ms"] = linear / steps;
+  std::sort(ms.begin(), ms.end());
+  auto quantile = [&](double q) { return ms[static_cast<std::size_t>(q * static_cast<double>(ms.size() - 1))]; };
+  state.counters["median_ms"] = quantile(0.5);
+  state.counters["p99_ms"] = quantile(0.99);
+}
+BENCHMARK(BM_SwarmNmpc)->Arg(3)->Arg(5)->Arg(8)->Iterations(4000)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
