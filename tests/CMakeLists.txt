@@ -28,6 +28,7 @@ set(OBSLOC_STATISTICAL_TESTS
   Nmpc.SafeDistanceHoldsFromAStartPointTwoMetresApart
   Nmpc.APairOutsideThePositionBoxFliesBackIntoIt
   Nmpc.CommandsDoNotAlternateBetweenControlSteps
+  SwarmNmpc.ConvergesSoonerThanRandomAtThreeRobots
   FusionHorizon.TwoHundredMillisecondDelaysConvergeOnAFusionHorizon
   EkfBank.DefaultRestartRescuesACampaignTrialLostWithoutIt
   EkfBank.RestartsWhenTheInnovationsSayItIsLostAndConvergesAgain
