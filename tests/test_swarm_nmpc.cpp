@@ -90,11 +90,14 @@ TEST(SwarmNmpcCosts, FollowerSafeDistanceJacobiansAndValues) {
   int active = 0;
   for (int trial = 0; trial < 30; ++trial) {
     const int followers = 2 + trial % 6;
-    const FollowerSafeDistances d(followers, kDSafe, kWeight);
-    ASSERT_EQ(d.num_residuals(), followers * (followers - 1) / 2);
+    // Each pair its own radius: robot 0's pairs 0.1 m, the follower pairs 0.1 m plus a margin.
+    std::vector<double> radius(static_cast<std::size_t>(followers), kDSafe);
+    for (int q = 0; q < followers * (followers - 1) / 2; ++q) radius.push_back(kDSafe + 0.01 * (q % 3));
+    const FollowerSafeDistances d(followers, radius, kWeight);
+    ASSERT_EQ(d.num_residuals(), followers + followers * (followers - 1) / 2);
     // Followers on a line, neighbours either inside the circle or well outside it.
     std::vector<std::vector<double>> p;
-    double s = r(-2, 2);
+    double s = trial % 2 == 0 ? r(0.02, 0.05) : r(-2, 2);
     const double angle = r(-M_PI, M_PI);
     for (int f = 0; f < followers; ++f) {
       p.push_back({s * std::cos(angle) + r(-1e-3, 1e-3), s * std::sin(angle) + r(-1e-3, 1e-3)});
@@ -105,13 +108,17 @@ TEST(SwarmNmpcCosts, FollowerSafeDistanceJacobiansAndValues) {
     for (const auto& q : p) blocks.push_back(q.data());
     std::vector<double> res(static_cast<std::size_t>(d.num_residuals()));
     ASSERT_TRUE(d.Evaluate(blocks.data(), res.data(), nullptr));
+    auto expect_row = [&](int row, double dist) {
+      const double rad = radius[static_cast<std::size_t>(row)];
+      const double expected = dist < rad ? std::sqrt(kWeight) * (rad - dist) : 0.0;
+      EXPECT_NEAR(res[static_cast<std::size_t>(row)], expected, 1e-12);
+      active += dist < rad ? 1 : 0;
+    };
     int row = 0;
+    for (int f = 0; f < followers; ++f, ++row) expect_row(row, std::hypot(p[f][0], p[f][1]));
     for (int a = 0; a < followers; ++a) {
       for (int b = a + 1; b < followers; ++b, ++row) {
-        const double dist = std::hypot(p[b][0] - p[a][0], p[b][1] - p[a][1]);
-        const double expected = dist < kDSafe ? std::sqrt(kWeight) * (kDSafe - dist) : 0.0;
-        EXPECT_NEAR(res[static_cast<std::size_t>(row)], expected, 1e-12);
-        active += dist < kDSafe ? 1 : 0;
+        expect_row(row, std::hypot(p[b][0] - p[a][0], p[b][1] - p[a][1]));
       }
     }
   }
@@ -253,10 +260,10 @@ TEST(SwarmNmpc, SameSeedSameTrialAndThePairIsNotASwarm) {
 }
 
 // M = 3 on fixed seeds, the default joint estimator: the NMPC converges every follower in
-// every trial, and sooner on average than the random baseline on the same truths and noise
-// (measured: slowest follower 3.3 s vs 4.7 s on average). It plans on the estimate, so 8d is
-// the estimate's: before convergence the true distance can dip below d_safe (seed 1002:
-// 0.054 m at about 3.5 s), which is why d_safe is checked on the truth loop above.
+// every trial, sooner on average than the random baseline on the same truths and noise
+// (measured: slowest follower 2.2 s vs 4.7 s on average), and no two robots come closer
+// than d_safe in truth although the plan is made on the estimates (measured: 0.143 m at
+// the closest; without 8d's margins from the covariances seed 1002 came to 0.054 m).
 TEST(SwarmNmpc, ConvergesSoonerThanRandomAtThreeRobots) {
   const LoadedConfig cfg = swarm_config(3, 20.0);
   double nmpc_sum = 0.0, random_sum = 0.0;
@@ -273,6 +280,7 @@ TEST(SwarmNmpc, ConvergesSoonerThanRandomAtThreeRobots) {
     random_converged += r.converged ? 1 : 0;
     nmpc_sum += n.t_conv_slowest.value_or(20.0);
     random_sum += r.t_conv_slowest.value_or(20.0);
+    EXPECT_GE(n.min_distance, cfg.config.nmpc.d_safe) << "seed " << spec.seed;
   }
   EXPECT_EQ(nmpc_converged, kSeeds);
   EXPECT_LT(nmpc_sum, 0.8 * random_sum) << "NMPC mean " << nmpc_sum / kSeeds << " s, random "

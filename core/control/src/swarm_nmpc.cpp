@@ -47,9 +47,32 @@ SwarmNmpcController::SwarmNmpcController(const NmpcParams& params, int robots, d
     }
   }
   to_pair_inputs();
+  const auto followers = static_cast<std::size_t>(robots - 1);
+  follower_radius_.assign(followers + followers * (followers - 1) / 2,
+                          problems_.front()->planned_safe_distance());
 }
 
 SwarmNmpcController::~SwarmNmpcController() = default;
+
+// 8d is planned from the estimates, whose errors the true distance carries: each pair's
+// radius is widened by kMarginSigmas standard deviations of its planned relative position
+// (0-f: the trace of follower f's position covariance; f-g: the sum of both, their
+// cross-covariance left out), at most kMarginCap. Measured without it: 12 of 30 trials at
+// M = 3 came closer than d_safe, mostly follower pairs (docs/swarm-nmpc.md).
+void SwarmNmpcController::widen_safe_radii(const SwarmControllerInput& in) {
+  constexpr double kMarginSigmas = 3.0, kMarginCap = 0.5;  // m
+  const double planned = problems_.front()->planned_safe_distance();
+  auto radius = [&](double var) {
+    const double margin = std::isfinite(var) ? kMarginSigmas * std::sqrt(std::max(var, 0.0)) : kMarginCap;
+    return planned + std::min(margin, kMarginCap);
+  };
+  auto var = [&](std::size_t f) { return in.covariances[f].topLeftCorner<2, 2>().trace(); };
+  std::size_t row = 0;
+  for (std::size_t f = 0; f < problems_.size(); ++f) follower_radius_[row++] = radius(var(f));
+  for (std::size_t a = 0; a < problems_.size(); ++a) {
+    for (std::size_t b = a + 1; b < problems_.size(); ++b) follower_radius_[row++] = radius(var(a) + var(b));
+  }
+}
 
 const std::vector<Eigen::Vector3d>& SwarmNmpcController::planned_states(int follower) const {
   return problems_.at(static_cast<std::size_t>(follower - 1))->plan().x;
@@ -98,7 +121,10 @@ NmpcSolveReport SwarmNmpcController::solve_at(const SwarmControllerInput& in, bo
     pair_in.task = slot.get();
     changed = problems_[f]->set_step(pair_in) || changed;
   }
-  if (changed || !solver_) solver_ = std::make_unique<SwarmNmpcCeresSolver>(problems_, u_);
+  widen_safe_radii(in);
+  if (changed || !solver_) {
+    solver_ = std::make_unique<SwarmNmpcCeresSolver>(problems_, u_, follower_radius_);
+  }
   // Every follower's pair view moves alike (same stages elapsed, same clip), so v_0 agrees.
   to_pair_inputs();
   for (std::size_t f = 0; f < followers; ++f) {

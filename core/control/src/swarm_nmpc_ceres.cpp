@@ -31,7 +31,8 @@ ceres::Problem::Options problem_options() {
 }  // namespace
 
 SwarmNmpcCeresSolver::SwarmNmpcCeresSolver(std::vector<std::unique_ptr<NmpcProblem>>& followers,
-                                           std::vector<Eigen::VectorXd>& u)
+                                           std::vector<Eigen::VectorXd>& u,
+                                           const std::vector<double>& follower_radius)
     : followers_(followers), u_(u), ceres_(std::make_unique<ceres::Problem>(problem_options())) {
   if (followers.empty()) throw std::invalid_argument("swarm NMPC: no followers");
   const NmpcProblem& first = *followers.front();
@@ -59,7 +60,7 @@ SwarmNmpcCeresSolver::SwarmNmpcCeresSolver(std::vector<std::unique_ptr<NmpcProbl
       }
     }
   }
-  const bool follower_d_safe = has_term(first, NmpcTermKind::kSafeDistance);
+  const bool safe_radii = has_term(first, NmpcTermKind::kSafeDistance);
   const bool smoothing = has_term(first, NmpcTermKind::kSmoothing);
   for (int k = 0; k < n; ++k) {
     for (std::size_t f = 0; f < followers.size(); ++f) {
@@ -68,11 +69,10 @@ SwarmNmpcCeresSolver::SwarmNmpcCeresSolver(std::vector<std::unique_ptr<NmpcProbl
                                plan.x[k].data(), v(k, 0), v(k, static_cast<int>(f) + 1),
                                plan.x[k + 1].data());
     }
-    if (follower_d_safe) {
+    if (safe_radii) {
       std::vector<double*> next;
       for (auto& follower : followers) next.push_back(follower->plan().x[k + 1].data());
-      ceres_->AddResidualBlock(new FollowerSafeDistances(robots - 1, first.planned_safe_distance(),
-                                                         p.d_safe_weight),
+      ceres_->AddResidualBlock(new FollowerSafeDistances(robots - 1, follower_radius, p.d_safe_weight),
                                nullptr, next);
     }
     for (int r = 0; smoothing && k > 0 && r < robots; ++r) {  // J_U, robot by robot

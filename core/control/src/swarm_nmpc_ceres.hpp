@@ -4,8 +4,8 @@
 // Parameter blocks: per follower f, p_f0..p_fN (the first two entries of its x_k; p_f0
 // constant: 8c); then per stage k each robot's velocity v_rk (2 entries of u_k, bounded:
 // 8e). Residual blocks per stage k: per follower its pair stage (FollowerStageCost: 8b, J_O,
-// J_C, 8d to robot 0, 8f), then 8d between the followers at p_{., k+1}
-// (FollowerSafeDistances), then J_U per robot (k >= 1).
+// J_C, 8d to robot 0, 8f), then 8d with each pair's widened radius between every two
+// robots at p_{., k+1} (FollowerSafeDistances), then J_U per robot (k >= 1).
 #pragma once
 
 #include <memory>
@@ -27,9 +27,10 @@ namespace obsloc {
 
 class SwarmNmpcCeresSolver {
  public:
-  // `followers` (one problem per follower, in order) and `u` outlive the solver.
+  // `followers` (one problem per follower, in order), `u` and `follower_radius` (8d's radius
+  // of every pair of robots, FollowerSafeDistances) outlive the solver.
   SwarmNmpcCeresSolver(std::vector<std::unique_ptr<NmpcProblem>>& followers,
-                       std::vector<Eigen::VectorXd>& u);
+                       std::vector<Eigen::VectorXd>& u, const std::vector<double>& follower_radius);
   ~SwarmNmpcCeresSolver();
   SwarmNmpcCeresSolver(const SwarmNmpcCeresSolver&) = delete;
   SwarmNmpcCeresSolver& operator=(const SwarmNmpcCeresSolver&) = delete;

@@ -31,10 +31,14 @@ bool FollowerStageCost::Evaluate(double const* const* p, double* r, double** J) 
   return true;
 }
 
-FollowerSafeDistances::FollowerSafeDistances(int followers, double d_safe, double weight)
-    : followers_(followers), pair_(d_safe, weight) {
-  if (followers < 2) throw std::invalid_argument("FollowerSafeDistances: needs two followers");
-  set_num_residuals(followers * (followers - 1) / 2);
+FollowerSafeDistances::FollowerSafeDistances(int followers, const std::vector<double>& radius,
+                                             double weight)
+    : followers_(followers), radius_(radius), weight_(weight) {
+  if (followers < 1) throw std::invalid_argument("FollowerSafeDistances: no followers");
+  if (radius.size() != static_cast<std::size_t>(followers + followers * (followers - 1) / 2)) {
+    throw std::invalid_argument("FollowerSafeDistances: one radius per pair of robots");
+  }
+  set_num_residuals(static_cast<int>(radius.size()));
   mutable_parameter_block_sizes()->assign(static_cast<std::size_t>(followers), 2);
 }
 
@@ -46,13 +50,20 @@ bool FollowerSafeDistances::Evaluate(double const* const* p, double* r, double**
     }
   }
   int row = 0;
+  for (int f = 0; f < followers_; ++f, ++row) {  // robot 0 and follower f
+    const double* block[1] = {p[f]};
+    const SafeDistanceConstraint pair(radius_[static_cast<std::size_t>(row)], weight_);
+    double* jac[1] = {J != nullptr && J[f] != nullptr ? J[f] + 2 * row : nullptr};
+    if (!pair.Evaluate(block, r + row, J != nullptr ? jac : nullptr)) return false;
+  }
   for (int a = 0; a < followers_; ++a) {
     for (int b = a + 1; b < followers_; ++b, ++row) {
       const double diff[2] = {p[b][0] - p[a][0], p[b][1] - p[a][1]};
       const double* block[1] = {diff};
-      double d_diff[2];
+      double d_diff[2] = {0.0, 0.0};
       double* jac[1] = {d_diff};
-      if (!pair_.Evaluate(block, r + row, J != nullptr ? jac : nullptr)) return false;
+      const SafeDistanceConstraint pair(radius_[static_cast<std::size_t>(row)], weight_);
+      if (!pair.Evaluate(block, r + row, J != nullptr ? jac : nullptr)) return false;
       if (J == nullptr) continue;
       // d(p_g - p_f)/dp_g = I, /dp_f = -I.
       if (J[a] != nullptr) {

@@ -29,19 +29,22 @@ class FollowerStageCost final : public ceres::CostFunction {
   std::unique_ptr<ceres::CostFunction> pair_;
 };
 
-// 8d between every two followers f < g at one stage: sqrt(w) max(0, d - ||p_g - p_f||) per
-// pair, the pair's SafeDistanceConstraint on p_g - p_f (d: the planned safe distance).
-// Parameters: p_1k, .., p_{M-1}k (each 2); residuals: the pairs in the order 1-2, 1-3, ..,
-// 2-3, ...
+// 8d between every two robots at one stage, each pair's radius its own: sqrt(w) max(0,
+// d_0f - ||p_f||) for robot 0 and follower f, sqrt(w) max(0, d_fg - ||p_g - p_f||) for two
+// followers f < g; the pair's SafeDistanceConstraint on p_f and on p_g - p_f. The radii are
+// read at every evaluation from `radius` (rewritten every control step; it outlives this).
+// Parameters: p_1k, .., p_{M-1}k (each 2); residuals and radii: 0-1, .., 0-(M-1), then the
+// follower pairs 1-2, 1-3, .., 2-3, ...
 class FollowerSafeDistances final : public ceres::CostFunction {
  public:
-  FollowerSafeDistances(int followers, double d_safe, double weight);
+  FollowerSafeDistances(int followers, const std::vector<double>& radius, double weight);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
  private:
   int followers_;
-  SafeDistanceConstraint pair_;
+  const std::vector<double>& radius_;
+  double weight_;
 };
 
 }  // namespace obsloc

@@ -5,8 +5,9 @@
 // follower f, the position p_fk of its relative state x_0f (multiple shooting, as the pair's
 // NMPC). J = sum over the 0-f pairs of J_O (eq. 10, the pair's term) + J_C (eq. 11, each
 // follower its slot of a regular polygon around robot 0) + J_U (eq. 12, on all 2M inputs),
-// under 8b and 8f per follower, 8c per follower, 8d between every two robots (0-f and f-g),
-// 8e on every input. Each follower's terms are the pair NMPC's own residuals on its pair
+// under 8b and 8f per follower, 8c per follower, 8d between every two robots (0-f and f-g,
+// each radius widened by the uncertainty of the estimates it is planned from), 8e on every
+// input. Each follower's terms are the pair NMPC's own residuals on its pair
 // input [v_0, v_f]; the pair controller (nmpc.hpp) stays what M = 2 runs.
 #pragma once
 
@@ -64,6 +65,7 @@ class SwarmNmpcController {
  private:
   void to_pair_inputs();    // u_ -> each follower's pair view [v_0, v_f]
   void from_pair_inputs();  // and back
+  void widen_safe_radii(const SwarmControllerInput& in);
   void fall_back();
   void fill_violations(ControllerStatus& status) const;
 
@@ -72,6 +74,9 @@ class SwarmNmpcController {
   std::vector<std::unique_ptr<NmpcProblem>> problems_;       // one per follower: its stages, data
   std::vector<std::unique_ptr<NmpcWarmStart>> warm_starts_;  // the pair's warm start, per follower
   std::vector<Eigen::VectorXd> u_;                            // u_0..u_{N-1}, 2M each
+  // 8d's planned radius of every pair (0-1, .., 0-(M-1), then 1-2, 1-3, .., 2-3, ..): the
+  // pair's planned safe distance plus the margin of the estimates' uncertainty.
+  std::vector<double> follower_radius_;
   std::unique_ptr<SwarmNmpcCeresSolver> solver_;
   int failures_ = 0;
   NmpcSolveReport last_report_;
