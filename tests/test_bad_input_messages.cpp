@@ -139,8 +139,8 @@ TEST(BadInputMessages, CsvAbsurdRangeTimeJumpBinaryAndEmptyFiles) {
   EXPECT_EQ(lenient.samples.size(), 2u);
   EXPECT_EQ(at(lenient.stats.skipped_rows, "time jump"), 1);
   EXPECT_EQ(at(lenient.stats.skipped_values, "range above 100 km (impossible)"), 1);
-  EXPECT_THAT(csv_error(""), HasSubstr("f.csv: no header line (empty file?)"));
-  EXPECT_THAT(csv_error("\n  \n"), HasSubstr("no header line"));
+  EXPECT_THAT(csv_error(""), HasSubstr("f.csv: empty file (neither an LCM log nor a flight CSV)"));
+  EXPECT_THAT(csv_error("\n  \n"), HasSubstr("f.csv: no header line (2 lines, all blank or comments)"));
   EXPECT_THAT(csv_error(h), HasSubstr("f.csv: no data rows"));
   EXPECT_THAT(csv_error(std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDR", 16) + "\n"),
               HasSubstr("f.csv:1: required column 't' is missing"));

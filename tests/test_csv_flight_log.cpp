@@ -1,6 +1,7 @@
 // Flight CSV reading and writing (docs/flight-csv.md): exact round trip, missing values,
 // irregular times, and the documented error / skip for every kind of bad input.
 #include <gtest/gtest.h>
+#include <gmock/gmock.h>
 
 #include <cmath>
 #include <fstream>
@@ -14,6 +15,8 @@
 #include "obsloc/model/rng.hpp"
 
 namespace obsloc {
+using ::testing::HasSubstr;
+
 namespace {
 
 const char* kHeader = "t,vix,viy,ri,hi,vjx,vjy,rj,hj,range\n";
@@ -108,6 +111,33 @@ TEST(FlightCsv, MissingValuesCommentsOrderAndExtraColumns) {
   EXPECT_EQ(*log.samples[1].odometry[0].vy, 0.4);
   EXPECT_FALSE(log.samples[0].odometry[0].height);  // no column
   EXPECT_FALSE(log.has_truth());
+}
+
+// Issue 20, item 7: a UTF-8 byte-order mark (spreadsheet exports) and CR-only or CRLF line
+// ends read as the plain file does; a BOM is only taken off the first line.
+TEST(FlightCsv, ByteOrderMarkAndEveryLineEndReadTheSame) {
+  const std::string lf = "t,vix,viy,vjx,vjy,range\n# c\n0,0.1,0.2,0.3,0.4,2\n0.01,0,0,0,0,\n";
+  const FlightLog plain = parse(lf);
+  ASSERT_EQ(plain.samples.size(), 2u);
+  auto with_ends = [&](const std::string& end) {
+    std::string out;
+    for (char c : lf) out += c == '\n' ? end : std::string(1, c);
+    return out;
+  };
+  for (const std::string& text : {"\xEF\xBB\xBF" + lf, with_ends("\r"), with_ends("\r\n"),
+                                  "\xEF\xBB\xBF" + with_ends("\r")}) {
+    const FlightLog log = parse(text);
+    ASSERT_EQ(log.samples.size(), plain.samples.size());
+    for (std::size_t k = 0; k < log.samples.size(); ++k) {
+      EXPECT_EQ(log.samples[k].utime, plain.samples[k].utime);
+      EXPECT_EQ(log.samples[k].range, plain.samples[k].range);
+      EXPECT_EQ(log.samples[k].odometry[1].vy, plain.samples[k].odometry[1].vy);
+    }
+  }
+  // Line numbers count CR-only lines; a BOM anywhere else is not taken for one.
+  EXPECT_THAT(error_of(with_ends("\r") + "0.02,0,0,x,0,1\r"), HasSubstr("flight.csv:5: column 'vjx'"));
+  EXPECT_THAT(error_of("t,vix,viy,vjx,vjy,range\n\xEF\xBB\xBF" "0,0,0,0,0,1\n"),
+              HasSubstr("flight.csv:2: column 't'"));
 }
 
 TEST(FlightCsv, NanMeansNoRangeAndNoTruthButIsAnErrorInVelocities) {

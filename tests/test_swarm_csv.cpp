@@ -403,6 +403,10 @@ TEST(SwarmCsv, TheHeaderTellsASwarmCsvFromAPairCsv) {
   EXPECT_FALSE(is_swarm("t,vix,viy,vjx,vjy,range,vx_3\n"));
   EXPECT_FALSE(is_swarm("t,range_0_1\n"));
   EXPECT_FALSE(is_swarm("# nothing\n"));
+  // A UTF-8 byte-order mark and CR-only line ends (issue 20, item 7), for the reader too.
+  const std::string cr = "\xEF\xBB\xBFt,vx_0,vy_0,vx_1,vy_1,vx_2,vy_2,range_0_1\r0,0,0,0,0,0,0,1\r";
+  EXPECT_TRUE(is_swarm(cr));
+  EXPECT_EQ(parse(cr).samples.size(), 1u);
   EXPECT_FALSE(is_swarm_flight_csv("/nonexistent/swarm.csv"));
   std::istringstream pair("t,vix,viy,vjx,vjy,range,vx_3\n0,1,2,3,4,5,junk\n");
   const FlightLog log = read_flight_csv(pair, "pair.csv");

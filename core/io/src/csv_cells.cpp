@@ -13,6 +13,20 @@
 
 namespace obsloc::csv {
 
+bool read_line(std::istream& in, std::string& line, long& line_no) {
+  line.clear();
+  std::istream::int_type c = in.get();
+  if (c == std::istream::traits_type::eof()) return false;
+  while (c != std::istream::traits_type::eof() && c != '\n' && c != '\r') {
+    line.push_back(static_cast<char>(c));
+    c = in.get();
+  }
+  if (c == '\r' && in.peek() == '\n') in.get();
+  if (line_no == 0 && line.compare(0, 3, "\xEF\xBB\xBF") == 0) line.erase(0, 3);
+  ++line_no;
+  return true;
+}
+
 std::string trim(const std::string& s) {
   const auto b = s.find_first_not_of(" \t");
   if (b == std::string::npos) return "";

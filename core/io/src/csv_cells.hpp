@@ -4,11 +4,17 @@
 #pragma once
 
 #include <cstdint>
+#include <istream>
 #include <optional>
 #include <string>
 #include <vector>
 
 namespace obsloc::csv {
+
+// The next line of `in` into `line`, without its end: "\n", "\r\n" or a lone "\r" (old Mac
+// and some loggers' line ends); on the first line (`line_no` 0) a UTF-8 byte-order mark is
+// dropped. Counts the line in `line_no`; false at the end of the input.
+bool read_line(std::istream& in, std::string& line, long& line_no);
 
 // `s` without leading and trailing blanks (spaces, tabs).
 std::string trim(const std::string& s);

@@ -263,9 +263,7 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
   long prev_line = 0;
   std::string prev_t;
 
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
+  while (csv::read_line(in, line, line_no)) {
     const std::string stripped = trim(line);
     if (stripped.empty() || stripped[0] == '#') continue;
     const std::vector<std::string> fields = split_fields(line);
@@ -422,7 +420,11 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
     prev_t = t_cell;
   }
   if (in.bad()) throw FlightLogError(fmt::format("{}: read error", source));
-  if (!have_header) throw FlightLogError(fmt::format("{}: no header line (empty file?)", source));
+  if (!have_header) {
+    throw FlightLogError(line_no == 0
+        ? fmt::format("{}: empty file (neither an LCM log nor a flight CSV)", source)
+        : fmt::format("{}: no header line ({} lines, all blank or comments)", source, line_no));
+  }
   if (log.samples.empty()) throw FlightLogError(fmt::format("{}: no data rows", source));
   return log;
 }

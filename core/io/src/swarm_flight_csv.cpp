@@ -77,11 +77,9 @@ std::optional<SwarmName> swarm_name(const std::string& name) {
   return std::nullopt;
 }
 
-// The first line that is neither blank nor a comment (CR stripped); false at the end.
+// The first line that is neither blank nor a comment; false at the end.
 bool next_content_line(std::istream& in, std::string& line, long& line_no) {
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
+  while (csv::read_line(in, line, line_no)) {
     const std::string stripped = csv::trim(line);
     if (!stripped.empty() && stripped[0] != '#') return true;
   }
