@@ -87,6 +87,9 @@ def reference(tmp_path_factory, short_config):
     (["node", "sim", "--speed", "inf"], ["--speed", "inf"]),
     (["node", "controller", "--estimate-timeout", "nan"], ["--estimate-timeout"]),
     (["live", "--duration", "nan"], ["--duration"]),
+    (["live", "--speed", "0"], ["--speed: value 0 must be > 0"]),
+    (["live", "--duration", "-1"], ["--duration: value -1 must be >= 0"]),
+    (["sim", "--duration", "0"], ["--duration: value 0 must be > 0"]),
     (["replay", "/nonexistent/f.csv"], ["/nonexistent/f.csv"]),
     (["merge", "OUT"], ["shards"]),
 ])
@@ -95,6 +98,8 @@ def test_usage_errors_exit_2_naming_the_option(tmp_path, args, expect):
     assert p.returncode == 2, (args, p.returncode, p.stderr)
     for e in expect:
         assert e in p.stderr, (args, e, p.stderr)
+    # A usage line a person reads (CLI11's own range checks wrote DBL_MAX out: 300 digits).
+    assert max(len(line) for line in p.stderr.splitlines()) < 200, p.stderr
     assert not (tmp_path / "X").exists()  # nothing written
 
 

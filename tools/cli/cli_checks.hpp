@@ -19,4 +19,21 @@ inline const CLI::Validator Finite(
     },
     "FINITE");
 
+// CLI11's PositiveNumber and NonNegativeNumber print their range with DBL_MAX written out (a
+// 300-digit number): these say the bound only. Numbers only; combine with Finite.
+inline const CLI::Validator Positive(
+    [](std::string& input) -> std::string {
+      double v = 0.0;
+      if (!CLI::detail::lexical_cast(input, v)) return "'" + input + "' is not a number";
+      return v > 0.0 ? "" : "value " + input + " must be > 0";
+    },
+    "POSITIVE");
+inline const CLI::Validator NonNegative(
+    [](std::string& input) -> std::string {
+      double v = 0.0;
+      if (!CLI::detail::lexical_cast(input, v)) return "'" + input + "' is not a number";
+      return v >= 0.0 ? "" : "value " + input + " must be >= 0";
+    },
+    "NONNEGATIVE");
+
 }  // namespace obsloc::tools

@@ -30,17 +30,17 @@ LiveCommands::LiveCommands(CLI::App& app) {
   node_sim_->add_option("--duration", sim_.common.duration,
                         "simulated seconds to run (default trial.duration; 0: until stopped)")
       ->check(Finite)
-      ->check(CLI::NonNegativeNumber);
+      ->check(NonNegative);
   node_sim_->add_option("--speed", sim_.speed, "simulated seconds per wall-clock second")
       ->check(Finite)
-      ->check(CLI::PositiveNumber)
+      ->check(Positive)
       ->capture_default_str();
   node_sim_->add_flag("--lockstep", sim_.lockstep,
                       "wait for the command answering each step before flying it");
   node_sim_->add_option("--lockstep-timeout", sim_.lockstep_timeout,
                         "wall seconds to wait for that command")
       ->check(Finite)
-      ->check(CLI::PositiveNumber)
+      ->check(Positive)
       ->capture_default_str();
   node_sim_->add_option("--meta-controller", sim_.meta_controller,
                         "controller name to record in TRIAL_META");
@@ -54,21 +54,21 @@ LiveCommands::LiveCommands(CLI::App& app) {
   node_estimator_->add_option("--duration", estimator_.common.duration,
                               "stop after the estimate at this simulated time (s)")
       ->check(Finite)
-      ->check(CLI::NonNegativeNumber);
+      ->check(NonNegative);
   node_estimator_->add_option("--range-wait-ms", estimator_.range_wait_ms,
                               "wall ms to wait for a step's range after its odometry")
       ->check(Finite)
-      ->check(CLI::NonNegativeNumber)
+      ->check(NonNegative)
       ->capture_default_str();
   node_estimator_->add_option("--odometry-wait-ms", estimator_.odometry_wait_ms,
                               "wall ms to wait for the other robot's odometry")
       ->check(Finite)
-      ->check(CLI::NonNegativeNumber)
+      ->check(NonNegative)
       ->capture_default_str();
   node_estimator_->add_option("--range-stale", estimator_.range_stale,
                               "simulated seconds without a range reported as an outage")
       ->check(Finite)
-      ->check(CLI::PositiveNumber)
+      ->check(Positive)
       ->capture_default_str();
 
   node_controller_ = node_->add_subcommand(
@@ -80,16 +80,16 @@ LiveCommands::LiveCommands(CLI::App& app) {
   node_controller_->add_option("--duration", controller_.common.duration,
                                "stop at the first estimate at or after this simulated time (s)")
       ->check(Finite)
-      ->check(CLI::NonNegativeNumber);
+      ->check(NonNegative);
   node_controller_->add_option("--estimate-timeout", controller_.estimate_timeout,
                                "wall seconds without an estimate before commanding zero velocity")
       ->check(Finite)
-      ->check(CLI::PositiveNumber)
+      ->check(Positive)
       ->capture_default_str();
   node_controller_->add_option("--failsafe-period", controller_.failsafe_period,
                                "wall seconds between zero commands while no estimate comes")
       ->check(Finite)
-      ->check(CLI::PositiveNumber)
+      ->check(Positive)
       ->capture_default_str();
 
   live_ = app.add_subcommand("live", "simulator, estimator and controller as separate processes on LCM");
@@ -97,10 +97,10 @@ LiveCommands::LiveCommands(CLI::App& app) {
   live_->add_option("--duration", live_opts_.common.duration,
                     "simulated seconds (default trial.duration; 0: until SIGINT/SIGTERM)")
       ->check(Finite)
-      ->check(CLI::NonNegativeNumber);
+      ->check(NonNegative);
   live_->add_option("--speed", live_opts_.speed, "simulated seconds per wall-clock second")
       ->check(Finite)
-      ->check(CLI::PositiveNumber)
+      ->check(Positive)
       ->capture_default_str();
   live_->add_option("--controller", live_opts_.controller, "random or nmpc")
       ->check(CLI::IsMember({"random", "nmpc"}))
@@ -113,12 +113,12 @@ LiveCommands::LiveCommands(CLI::App& app) {
   live_->add_option("--estimate-timeout", live_opts_.estimate_timeout,
                     "controller: wall seconds without an estimate before commanding zero")
       ->check(Finite)
-      ->check(CLI::PositiveNumber)
+      ->check(Positive)
       ->capture_default_str();
   live_->add_option("--range-wait-ms", live_opts_.range_wait_ms,
                     "estimator: wall ms to wait for a step's range after its odometry")
       ->check(Finite)
-      ->check(CLI::NonNegativeNumber)
+      ->check(NonNegative)
       ->capture_default_str();
   live_->add_option("--relative-yaw", live_opts_.relative_yaw,
                     "paper example: yaw_i = 0 and yaw_j = this (rad)")

@@ -86,7 +86,7 @@ int main(int argc, char** argv) {
   sim->add_option("--seed", spec.seed, "trial seed")->capture_default_str();
   sim->add_option("--duration", sim_duration, "trial length, s (overrides trial.duration)")
       ->check(obsloc::tools::Finite)
-      ->check(CLI::PositiveNumber);
+      ->check(obsloc::tools::Positive);
   sim->add_option("--config", sim_config, "YAML file overriding any subset of the default")
       ->check(CLI::ExistingFile);
   sim->add_option("--scenario", sim_scenario, "localize or formation (overrides task.scenario)")
