@@ -9,6 +9,7 @@
 #include <optional>
 #include <string>
 
+#include "obsloc/app/clock_jump_guard.hpp"
 #include "obsloc/app/live_nodes.hpp"
 #include "obsloc/io/channels.hpp"
 #include "obsloc/io/lcm_bus.hpp"
@@ -49,6 +50,16 @@ enum class MessageTime {
 };
 MessageTime classify_message_time(std::int64_t t, std::optional<std::int64_t> pending,
                                   std::optional<std::int64_t> last);
+
+// What an estimator node does with a message at t (open step `pending`, last closed `last`):
+// kDrop if stale (counted stale) or off the clock and not yet confirmed by the guard (counted
+// invalid, logged once per candidate clock); kNewClock if it confirms a restarted or jumped
+// clock (logged: the node then starts afresh); kKeep otherwise.
+enum class Admission { kKeep, kDrop, kNewClock };
+Admission admit_estimator_message(std::int64_t t, const std::string& channel,
+                                  std::optional<std::int64_t> pending,
+                                  std::optional<std::int64_t> last, ClockJumpGuard& guard,
+                                  ChannelCounts& counts, const LogLine& log);
 
 // A controller's view of an estimate at t, given the newest one it has (queued or answered):
 // kInOrder if later, kStale if not later but within kClockResetUs, else kRestarted.

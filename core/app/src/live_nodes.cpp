@@ -143,36 +143,13 @@ void EstimatorNode::reset() {
 bool EstimatorNode::admit(std::int64_t t, const std::string& channel) {
   const std::optional<std::int64_t> last =
       runner_->started() ? std::optional<std::int64_t>(runner_->utime()) : std::nullopt;
-  const MessageTime when = live::classify_message_time(t, pending_, last);
-  if (when == MessageTime::kInOrder || when == MessageTime::kStale) clock_guard_.on_clock();
-  if (when == MessageTime::kStale) {
-    ++counts_.stale[channel];
-    return false;
-  }
-  if (when != MessageTime::kInOrder) {
-    // A clock that jumped (ahead by more than the runner predicts through, or back by more
-    // than kClockResetUs) moves the node's clock only when the next messages confirm it: one
-    // stray time stamp is dropped as invalid.
-    const bool first = !clock_guard_.candidate();
-    if (!clock_guard_.off_clock(t, kClockResetUs)) {
-      ++counts_.invalid[channel];
-      if (options_.log && first) {
-        options_.log(fmt::format("estimator: {} at {:.3f} s, off the clock ({:.3f} s): dropped "
-                                 "unless the next messages confirm a new clock", channel,
-                                 seconds_of(t), seconds_of(pending_ ? *pending_ : *last)));
-      }
-      return false;
-    }
+  const live::Admission a = live::admit_estimator_message(t, channel, pending_, last,
+                                                          clock_guard_, counts_, options_.log);
+  if (a == live::Admission::kNewClock) {
     ++clock_resets_;
-    if (options_.log) {
-      options_.log(fmt::format("estimator: clock {} ({:.3f} s -> {:.3f} s), confirmed by {} "
-                               "messages: new filter",
-                               when == MessageTime::kJumpedAhead ? "jumped ahead" : "restarted",
-                               seconds_of(pending_ ? *pending_ : *last), seconds_of(t), kClockConfirmMessages));
-    }
     reset();
   }
-  return true;
+  return a != live::Admission::kDrop;
 }
 
 void EstimatorNode::open(std::int64_t t) {
