@@ -98,19 +98,9 @@ double NmpcController::plan_cost() const {
   return solver_ && problem_->plan().is_finite() ? solver_->cost() : 0.0;
 }
 
-// J_O of the plan, through the residual the solver uses (one place for eq. 10's form).
+// J_O of the plan, through the residual the solver uses (nmpc_ceres.hpp).
 double NmpcController::plan_observability_cost() const {
-  const ObservabilityCost j_o(problem_->data(), params_.a_O, params_.eps_O, params_.w_O,
-                              params_.observability_distance_power);
-  const NmpcPlan& plan = problem_->plan();
-  double j = 0.0;
-  for (int k = 0; k < params_.horizon; ++k) {
-    const double* blocks[2] = {plan.x[k].data(), plan.u[k].data()};
-    double r = 0.0;
-    j_o.Evaluate(blocks, &r, nullptr);
-    j += r * r;
-  }
-  return j;
+  return obsloc::plan_observability_cost(*problem_, params_);
 }
 
 // The largest violations in the returned plan: 8b's gaps, 8d's shortfall under d_safe, 8f's

@@ -118,6 +118,20 @@ NmpcSolveReport NmpcCeresSolver::solve(const NmpcParams& settings) {
   return report;
 }
 
+double plan_observability_cost(const NmpcProblem& problem, const NmpcParams& params) {
+  const ObservabilityCost j_o(problem.data(), params.a_O, params.eps_O, params.w_O,
+                              params.observability_distance_power);
+  const NmpcPlan& plan = problem.plan();
+  double j = 0.0;
+  for (int k = 0; k < params.horizon; ++k) {
+    const double* blocks[2] = {plan.x[k].data(), plan.u[k].data()};
+    double r = 0.0;
+    j_o.Evaluate(blocks, &r, nullptr);
+    j += r * r;
+  }
+  return j;
+}
+
 NmpcSolveReport solve_nmpc_problem(ceres::Problem& problem,
                                    const std::shared_ptr<ceres::OrderedGroups<double*>>& ordering,
                                    const NmpcParams& settings) {

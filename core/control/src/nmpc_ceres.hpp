@@ -27,6 +27,10 @@ class StageCost;
 // (J_O, J_C, 8d, 8f), in the order of problem.terms(); it reads problem.data().
 std::unique_ptr<StageCost> make_stage_cost(const NmpcProblem& problem, int k);
 
+// J_O (eq. 10) of the problem's plan, through the residual the solver uses (one place for
+// its form): the sum over the horizon of the squared ObservabilityCost.
+double plan_observability_cost(const NmpcProblem& problem, const NmpcParams& params);
+
 // One Solve of a built NMPC problem with the solver settings of `settings` (the options
 // every NMPC uses: LM, sparse normal Cholesky, one thread, the line search); ok: Ceres'
 // Summary::IsSolutionUsable() and a finite cost (the caller checks its plan is finite).

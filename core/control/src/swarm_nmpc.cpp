@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "nmpc_ceres.hpp"
 #include "nmpc_costs.hpp"
 #include "nmpc_problem.hpp"
 #include "nmpc_warm_start.hpp"
@@ -193,17 +194,7 @@ std::vector<BodyVelocity> SwarmNmpcController::command(const SwarmControllerInpu
 // J_O of the plan through the residual the solver uses, summed over the 0-f pairs.
 double SwarmNmpcController::plan_observability_cost() const {
   double j = 0.0;
-  for (const auto& problem : problems_) {
-    const ObservabilityCost j_o(problem->data(), params_.a_O, params_.eps_O, params_.w_O,
-                                params_.observability_distance_power);
-    const NmpcPlan& plan = problem->plan();
-    for (int k = 0; k < params_.horizon; ++k) {
-      const double* blocks[2] = {plan.x[k].data(), plan.u[k].data()};
-      double r = 0.0;
-      j_o.Evaluate(blocks, &r, nullptr);
-      j += r * r;
-    }
-  }
+  for (const auto& problem : problems_) j += obsloc::plan_observability_cost(*problem, params_);
   return j;
 }
 
