@@ -286,6 +286,83 @@ TEST(Faults, VelocityBiasShiftsTheMeanOfTheOdometry) {
 
 // --- config --------------------------------------------------------------------------------
 
+// --- scale and offset (uncalibrated sensors) ----------------------------------------------
+
+// A constant scale multiplies each robot's measured speed and yaw rate (the noisy ones, bit
+// for bit), and leaves the ranges alone.
+TEST(Faults, OdometryScalesMultiplyEachRobotsMeasuredMotion) {
+  const SimParams clean = config_of("trial:\n  dt: 0.01\n").sim;
+  const SimParams scaled = config_of(
+                               "faults:\n  speed_scale_i: 0.8\n  speed_scale_j: 1.2\n"
+                               "  yaw_rate_scale_i: 0.6\n  yaw_rate_scale_j: 1.6\n")
+                               .sim;
+  ASSERT_TRUE(scaled.faults.any());
+  const auto a = fly(clean, 21, 3000), b = fly(scaled, 21, 3000);
+  const double scale[6] = {0.8, 0.8, 0.6, 1.2, 1.2, 1.6};
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    for (int c = 0; c < 6; ++c) ASSERT_EQ(b[k].velocities[c], scale[c] * a[k].velocities[c]) << k;
+    ASSERT_EQ(b[k].has_range, a[k].has_range);
+    ASSERT_EQ(b[k].range, a[k].range);
+  }
+}
+
+// A drifting scale wanders from its configured value as a random walk of the configured
+// intensity, from the fault stream alone (the same drift whatever is flown), and the
+// measured motion follows the scale of its step.
+TEST(Faults, DriftingScalesWalkFromTheirStartOnTheirOwnStream) {
+  const SimParams clean = config_of("trial:\n  dt: 0.01\n").sim;
+  const SimParams drifting =
+      config_of("faults:\n  speed_scale_j: 1.1\n  scale_walk_std: 0.02\n").sim;
+  const int n = 40000;  // 400 s: each scale's drift has std 0.02 * sqrt(400) = 0.4
+  Simulator a(clean, 8), b(drifting, 8), c(drifting, 8);
+  std::vector<double> drift_sq(4, 0.0);
+  Eigen::Vector4d previous(1.0, 1.0, 1.1, 1.0);
+  double step_sq = 0.0;
+  for (int k = 0; k < n; ++k) {
+    const Measurements ma = a.step(some_command(k));
+    const Measurements mb = b.step(some_command(k));
+    c.step(other_command(k));
+    const Eigen::Vector4d s = b.faults().odometry_scales();
+    ASSERT_EQ(s, c.faults().odometry_scales()) << "the drift depends on the flight at step " << k;
+    ASSERT_EQ(mb.velocities[kVjx], s[2] * ma.velocities[kVjx]);
+    ASSERT_EQ(mb.velocities[kRi], s[1] * ma.velocities[kRi]);
+    ASSERT_GE(s.minCoeff(), 0.1);
+    step_sq += (s - previous).squaredNorm() / 4.0;
+    previous = s;
+  }
+  // Per-step increments: std 0.02 * sqrt(0.01) = 0.002 (within 5 %, 160000 draws).
+  EXPECT_NEAR(std::sqrt(step_sq / n), 0.002, 0.0001);
+  const Eigen::Vector4d end = b.faults().odometry_scales();
+  EXPECT_NE(end[2], 1.1);
+  EXPECT_GT((end - Eigen::Vector4d(1.0, 1.0, 1.1, 1.0)).cwiseAbs().maxCoeff(), 0.05);
+}
+
+// An uncalibrated range is scale * d + offset of the clean noisy range; an outage loses
+// every range measured inside its window, counted as dropped, and nothing outside it.
+TEST(Faults, RangeScaleOffsetAndOutage) {
+  const SimParams clean = config_of("trial:\n  dt: 0.01\n").sim;
+  const SimParams faulty = config_of(
+                               "faults:\n  range_scale: 1.048\n  range_offset: 0.65\n"
+                               "  range_outage: [2.0, 5.5]\n")
+                               .sim;
+  Simulator a(clean, 3), b(faulty, 3);
+  int lost = 0;
+  for (int k = 0; k < 1000; ++k) {
+    const Measurements ma = a.step(some_command(k)), mb = b.step(some_command(k));
+    ASSERT_EQ(mb.velocities, ma.velocities);
+    const double t = static_cast<double>(mb.range_step) * clean.dt;
+    if (t >= 2.0 && t < 5.5) {
+      ASSERT_FALSE(mb.has_range) << "t = " << t;
+      ++lost;
+    } else {
+      ASSERT_EQ(mb.has_range, ma.has_range);
+      ASSERT_EQ(mb.range, std::max(0.0, 1.048 * ma.range + 0.65)) << k;
+    }
+  }
+  EXPECT_EQ(lost, 350);
+  EXPECT_EQ(b.faults().ranges_dropped(), 350);
+}
+
 TEST(Faults, DefaultIsOff) {
   const Config c = load_config(std::nullopt).config;
   EXPECT_FALSE(c.sim.faults.any());
@@ -316,6 +393,13 @@ TEST(Faults, ConfigRejectsBadValuesNamingFileLineKeyAndValue) {
   EXPECT_THAT(error_of("faults:\n  velocity_bias_j: [0.1, .nan, 0]\n"),
               HasSubstr("key 'faults.velocity_bias_j'"));
   EXPECT_THAT(error_of("faults:\n  delay: 0.1\n"), HasSubstr("unknown key 'faults.delay'"));
+  EXPECT_THAT(error_of("faults:\n  range_outage: [30, 10]\n"),
+              HasSubstr("user.yaml:2: key 'faults.range_outage': value [30, 10] must be ordered [start, end]"));
+  EXPECT_THAT(error_of("faults:\n  speed_scale_i: 0\n"),
+              HasSubstr("key 'faults.speed_scale_i': value '0' is outside [0.1, 10]"));
+  EXPECT_THAT(error_of("faults:\n  range_scale: .inf\n"),
+              HasSubstr("key 'faults.range_scale': value '.inf' is not a finite number"));
+  EXPECT_THAT(error_of("faults:\n  scale_walk_std: -0.01\n"), HasSubstr("key 'faults.scale_walk_std'"));
   EXPECT_EQ(error_of("faults:\n  range_delay: 0.2\n  nlos_bias: [0.5, 0.5]\n"), "");
 }
 

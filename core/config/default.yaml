@@ -35,6 +35,14 @@ faults:  # sensor faults the simulator injects (core/sim/include/obsloc/sim/faul
   odometry_delay: 0.0            # s, velocities reach the estimator this late (see estimator.fusion_lag)
   velocity_bias_i: [0.0, 0.0, 0.0]  # [m/s, m/s, rad/s] added to robot i's measured vx, vy, r
   velocity_bias_j: [0.0, 0.0, 0.0]  # the same for robot j
+  speed_scale_i: 1.0             # robot i's measured vx, vy are this times the true ones (real: 0.8-1.2)
+  speed_scale_j: 1.0             # the same for robot j
+  yaw_rate_scale_i: 1.0          # robot i's measured yaw rate is this times the true one (real: up to 0.4-1.6)
+  yaw_rate_scale_j: 1.0          # the same for robot j
+  scale_walk_std: 0.0            # 1/sqrt(s): the four scales above drift as random walks from their values
+  range_scale: 1.0               # an uncalibrated UWB pair: ranges are range_scale * d + range_offset
+  range_offset: 0.0              # m (ref. [16]'s Crazyflies: about 1.048 and 0.65)
+  range_outage: [0.0, 0.0]       # s, [start, end): no range in this window of trial time; [0, 0]: none
 
 ekf:
   initial_state: [0.0, 0.0, 0.0]  # [x, y, psi]: the paper starts from zero

@@ -228,6 +228,19 @@ double whole_steps_seconds(const Reader& r, const std::string& path, double dt, 
   return seconds;
 }
 
+// A list of two numbers in [lo, hi] with the first not above the second (`order` names them).
+Eigen::Vector2d ordered_pair(const Reader& r, const std::string& path, double lo, double hi,
+                             const char* order) {
+  const Eigen::Vector2d v = r.vec2(path, lo, hi);
+  if (!(v[0] <= v[1])) {
+    YAML::Node shown;
+    shown.push_back(fmt::format("{}", v[0]));
+    shown.push_back(fmt::format("{}", v[1]));
+    r.fail(path, shown, fmt::format("must be ordered {}", order));
+  }
+  return v;
+}
+
 void read_faults(const Reader& r, double dt, FaultParams& f) {
   const double max_rate = 1.0 / dt;  // a start probability of at most 1 a step
   f.dropout_probability = r.number("faults.dropout_probability", 0.0, 1.0);
@@ -235,18 +248,19 @@ void read_faults(const Reader& r, double dt, FaultParams& f) {
   f.dropout_burst_duration = whole_steps_seconds(r, "faults.dropout_burst_duration", dt, 1e4);
   f.nlos_burst_rate = r.number("faults.nlos_burst_rate", 0.0, max_rate);
   f.nlos_burst_duration = whole_steps_seconds(r, "faults.nlos_burst_duration", dt, 1e4);
-  const Eigen::Vector2d bias = r.vec2("faults.nlos_bias", 0.0, 100.0);
-  if (!(bias[0] <= bias[1])) {
-    YAML::Node shown;
-    shown.push_back(fmt::format("{}", bias[0]));
-    shown.push_back(fmt::format("{}", bias[1]));
-    r.fail("faults.nlos_bias", shown, "must be ordered [min, max]");
-  }
-  f.nlos_bias = bias;
+  f.nlos_bias = ordered_pair(r, "faults.nlos_bias", 0.0, 100.0, "[min, max]");
   f.range_delay = whole_steps_seconds(r, "faults.range_delay", dt, 100.0);
   f.odometry_delay = whole_steps_seconds(r, "faults.odometry_delay", dt, 100.0);
   f.velocity_bias_i = r.vec3("faults.velocity_bias_i", -10.0, 10.0);
   f.velocity_bias_j = r.vec3("faults.velocity_bias_j", -10.0, 10.0);
+  f.speed_scale_i = r.number("faults.speed_scale_i", 0.1, 10.0);
+  f.speed_scale_j = r.number("faults.speed_scale_j", 0.1, 10.0);
+  f.yaw_rate_scale_i = r.number("faults.yaw_rate_scale_i", 0.1, 10.0);
+  f.yaw_rate_scale_j = r.number("faults.yaw_rate_scale_j", 0.1, 10.0);
+  f.scale_walk_std = r.number("faults.scale_walk_std", 0.0, 1.0);
+  f.range_scale = r.number("faults.range_scale", 0.1, 10.0);
+  f.range_offset = r.number("faults.range_offset", -100.0, 100.0);
+  f.range_outage = ordered_pair(r, "faults.range_outage", 0.0, 1e7, "[start, end]");
 }
 
 Config read_config(const Reader& r) {

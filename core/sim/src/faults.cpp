@@ -1,6 +1,9 @@
 // Fault injection: burst state machines on the fault stream, then delay queues.
 #include "obsloc/sim/faults.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 #include "obsloc/model/steps.hpp"
 
 namespace obsloc {
@@ -8,7 +11,7 @@ namespace {
 
 // Sub-streams of the fault stream, one per fault, so that turning one fault on does not
 // shift another's draws.
-enum class FaultStream : std::uint64_t { kDropout = 1, kNlos = 2 };
+enum class FaultStream : std::uint64_t { kDropout = 1, kNlos = 2, kScaleWalk = 3 };
 
 Rng fault_rng(std::uint64_t trial_seed, FaultStream sub) {
   const std::uint64_t faults = mix_seed(trial_seed, static_cast<std::uint64_t>(RngStream::kFaults));
@@ -30,7 +33,10 @@ bool burst_step(int& left, double start_draw, double start_probability, int step
 bool FaultParams::any() const {
   return dropout_probability > 0.0 || (dropout_burst_rate > 0.0 && dropout_burst_duration > 0.0) ||
          (nlos_burst_rate > 0.0 && nlos_burst_duration > 0.0) || range_delay > 0.0 ||
-         odometry_delay > 0.0 || !velocity_bias_i.isZero(0.0) || !velocity_bias_j.isZero(0.0);
+         odometry_delay > 0.0 || !velocity_bias_i.isZero(0.0) || !velocity_bias_j.isZero(0.0) ||
+         speed_scale_i != 1.0 || speed_scale_j != 1.0 || yaw_rate_scale_i != 1.0 ||
+         yaw_rate_scale_j != 1.0 || scale_walk_std > 0.0 || range_scale != 1.0 ||
+         range_offset != 0.0 || range_outage[1] > range_outage[0];
 }
 
 FaultInjector::FaultInjector(const FaultParams& params, double dt, std::uint64_t trial_seed)
@@ -41,8 +47,12 @@ FaultInjector::FaultInjector(const FaultParams& params, double dt, std::uint64_t
       nlos_burst_steps_(whole_steps(params.nlos_burst_duration, dt)),
       range_delay_steps_(whole_steps(params.range_delay, dt)),
       odometry_delay_steps_(whole_steps(params.odometry_delay, dt)),
+      dt_(dt),
       dropout_rng_(fault_rng(trial_seed, FaultStream::kDropout)),
       nlos_rng_(fault_rng(trial_seed, FaultStream::kNlos)),
+      scale_rng_(fault_rng(trial_seed, FaultStream::kScaleWalk)),
+      scales_(params.speed_scale_i, params.yaw_rate_scale_i, params.speed_scale_j,
+              params.yaw_rate_scale_j),
       range_queue_(static_cast<std::size_t>(range_delay_steps_)),
       odometry_queue_(static_cast<std::size_t>(odometry_delay_steps_)) {}
 
@@ -50,7 +60,19 @@ Measurements FaultInjector::apply(const Measurements& measured) {
   const FaultParams& p = params_;
   Measurements m = measured;
 
-  // Odometry: bias, then delay.
+  // Odometry: scale (after its drift over this step), bias, then delay.
+  if (p.scale_walk_std > 0.0) {
+    const double step_std = p.scale_walk_std * std::sqrt(dt_);
+    for (int k = 0; k < 4; ++k) {
+      scales_[k] = std::clamp(scales_[k] + scale_rng_.normal(step_std), 0.1, 10.0);
+    }
+  }
+  m.velocities[kVix] *= scales_[0];
+  m.velocities[kViy] *= scales_[0];
+  m.velocities[kRi] *= scales_[1];
+  m.velocities[kVjx] *= scales_[2];
+  m.velocities[kVjy] *= scales_[2];
+  m.velocities[kRj] *= scales_[3];
   m.velocities.segment<3>(kVix) += p.velocity_bias_i;
   m.velocities.segment<3>(kVjx) += p.velocity_bias_j;
   if (odometry_delay_steps_ > 0) {
@@ -70,6 +92,8 @@ Measurements FaultInjector::apply(const Measurements& measured) {
                                      dropout_burst_start_probability_, dropout_burst_steps_);
     lost = in_burst || independent < p.dropout_probability;
   }
+  const double t = static_cast<double>(m.range_step) * dt_;
+  if (t >= p.range_outage[0] && t < p.range_outage[1]) lost = true;
   bool nlos = false;
   if (nlos_burst_start_probability_ > 0.0) {
     const bool starting = nlos_burst_left_ == 0;
@@ -78,6 +102,7 @@ Measurements FaultInjector::apply(const Measurements& measured) {
     if (nlos && starting) nlos_bias_ = nlos_rng_.uniform(p.nlos_bias[0], p.nlos_bias[1]);
   }
   if (m.has_range) {
+    m.range = std::max(0.0, p.range_scale * m.range + p.range_offset);
     if (nlos) {
       m.range += nlos_bias_;
       if (!lost) ++nlos_;

@@ -1,7 +1,8 @@
 // Sensor faults the simulator can inject between the clean measurements and the estimator:
-// range dropouts (independent and in bursts), non-line-of-sight (NLOS) range bursts with a
-// positive bias, range and odometry delays, and constant odometry biases. All off by
-// default. (Lower range rates are `SimParams::range_period_steps`, not a fault here.)
+// range dropouts (independent, in bursts, and one outage window), non-line-of-sight (NLOS)
+// range bursts with a positive bias, a range scale and offset (an uncalibrated UWB pair),
+// range and odometry delays, constant odometry biases, and odometry scale errors (speed and
+// yaw rate per robot, constant or drifting as a random walk). All off by default. (Lower range rates are `SimParams::range_period_steps`, not a fault here.)
 //
 // Every random decision comes from the trial seed's own fault stream (RngStream::kFaults),
 // one sub-stream per fault, drawn every step whatever the controller does: turning a fault
@@ -45,6 +46,21 @@ struct FaultParams {
   // Constant biases added to the measured [vx, vy, r] of robot i and robot j.
   Eigen::Vector3d velocity_bias_i{defaults::faults::velocity_bias_i.data()};  // m/s, m/s, rad/s
   Eigen::Vector3d velocity_bias_j{defaults::faults::velocity_bias_j.data()};
+  // Odometry scale errors: robot i's measured [vx, vy] is speed_scale_i times the (noisy)
+  // true one, its yaw rate yaw_rate_scale_i times; the same for j. With scale_walk_std > 0
+  // each of the four scales drifts from its start as a random walk (std per sqrt(s)), kept
+  // in [0.1, 10].
+  double speed_scale_i = defaults::faults::speed_scale_i;
+  double speed_scale_j = defaults::faults::speed_scale_j;
+  double yaw_rate_scale_i = defaults::faults::yaw_rate_scale_i;
+  double yaw_rate_scale_j = defaults::faults::yaw_rate_scale_j;
+  double scale_walk_std = defaults::faults::scale_walk_std;  // 1/sqrt(s)
+  // An uncalibrated range: the delivered range is range_scale * d + range_offset (d the noisy
+  // range of eq. 2), before an NLOS bias; never below 0.
+  double range_scale = defaults::faults::range_scale;
+  double range_offset = defaults::faults::range_offset;  // m
+  // One range outage: no range measured in [start, end) (s of trial time); [0, 0]: none.
+  Eigen::Vector2d range_outage{defaults::faults::range_outage.data()};  // s
 
   bool any() const;  // some fault is on
 };
@@ -61,6 +77,8 @@ class FaultInjector {
   const FaultParams& params() const { return params_; }
   std::int64_t ranges_dropped() const { return dropped_; }  // ranges lost so far
   std::int64_t ranges_nlos() const { return nlos_; }        // ranges biased so far
+  // The odometry scales now: [speed i, yaw rate i, speed j, yaw rate j].
+  const Eigen::Vector4d& odometry_scales() const { return scales_; }
 
  private:
   struct DelayedRange {
@@ -81,8 +99,11 @@ class FaultInjector {
   int nlos_burst_steps_;
   int range_delay_steps_;
   int odometry_delay_steps_;
+  double dt_;
   Rng dropout_rng_;
   Rng nlos_rng_;
+  Rng scale_rng_;
+  Eigen::Vector4d scales_;  // see odometry_scales()
   int dropout_burst_left_ = 0;  // steps of the current dropout burst still to come
   int nlos_burst_left_ = 0;
   double nlos_bias_ = 0.0;      // m, the current NLOS burst's bias
