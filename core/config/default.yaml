@@ -58,6 +58,21 @@ ekf:
   bias_yaw_rate_std: 0.01       # rad/s (yaw-rate part)
   bias_velocity_walk_std: 0.01  # m/s per sqrt(s): random walk, how fast they may drift
   bias_yaw_rate_walk_std: 0.001 # rad/s per sqrt(s)
+  calibration_states: false     # calibrate online: each robot's speed and yaw-rate gain and the range
+                                #   offset as states (core/estimation/include/obsloc/estimation/calibrating_ekf.hpp)
+  speed_gain_std: 0.2           # their prior std: speed gains (start at 1)
+  yaw_rate_gain_std: 0.5        # yaw-rate gains (start at 1)
+  range_offset_std: 1.0         # m, range offset (starts at 0)
+  gain_walk_std: 0.001          # 1/sqrt(s): random walk, how fast the gains may drift
+  range_offset_walk_std: 0.001  # m per sqrt(s)
+
+calibration:  # a known calibration of the pair's sensors, applied before the estimator (sensor_calibration.hpp)
+  speed_gain_i: 1.0    # robot i's true speed = this x its measured vx, vy (ref. [16]'s flow: 0.88)
+  speed_gain_j: 1.0    # the same for robot j
+  yaw_rate_gain_i: 1.0 # robot i's true yaw rate = this x the measured one
+  yaw_rate_gain_j: 1.0 # the same for robot j
+  range_scale: 1.0     # the radio reports range_scale * d + range_offset (ref. [16] subtracted
+  range_offset: 0.0    #   0.048 d_m + 0.6508 m: range_scale 1.0504, range_offset 0.6836 m)
 
 estimator:
   kind: bank           # bank: a Gaussian-sum bank of the EKF above, against the mirror

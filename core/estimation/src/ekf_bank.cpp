@@ -11,11 +11,16 @@ namespace obsloc {
 
 std::unique_ptr<RelativeEstimator> make_estimator(const EstimatorParams& estimator,
                                                   const EkfParams& ekf) {
+  if (ekf.bias_states && ekf.calibration_states) {
+    throw std::invalid_argument("ekf.bias_states and ekf.calibration_states: choose one");
+  }
   if (estimator.kind == "single") {
+    if (ekf.calibration_states) return std::make_unique<SingleFilter<CalibratingEkf>>(ekf);
     if (ekf.bias_states) return std::make_unique<SingleFilter<BiasAugmentedEkf>>(ekf);
     return std::make_unique<SingleEkf>(ekf);
   }
   if (estimator.kind == "bank") {
+    if (ekf.calibration_states) return std::make_unique<CalibratingEkfBank>(estimator, ekf);
     if (ekf.bias_states) return std::make_unique<BiasEkfBank>(estimator, ekf);
     return std::make_unique<EkfBank>(estimator, ekf);
   }
@@ -178,5 +183,6 @@ const Covariance& FilterBank<Filter>::covariance() const {
 
 template class FilterBank<RelativeEkf>;
 template class FilterBank<BiasAugmentedEkf>;
+template class FilterBank<CalibratingEkf>;
 
 }  // namespace obsloc

@@ -15,14 +15,19 @@ namespace obsloc {
 EstimatorRunner::EstimatorRunner(const EstimatorParams& estimator, const EkfParams& ekf,
                                  double dt, double range_stale_s)
     : ekf_(ekf),
+      calibration_(estimator.calibration),
       fusion_(make_estimator(estimator, ekf), ekf, whole_steps(estimator.fusion_lag, dt), dt),
       step_us_(std::max<std::int64_t>(1, std::llround(dt * 1e6))),
       stale_us_(std::max<std::int64_t>(0, std::llround(range_stale_s * 1e6))) {}
 
-MeasurementUpdate EstimatorRunner::advance(std::int64_t utime, const Input& u, double dh,
-                                           std::optional<double> range,
+MeasurementUpdate EstimatorRunner::advance(std::int64_t utime, const Input& u_measured,
+                                           double dh, std::optional<double> range_measured,
                                            const MeasurementTimes& measured,
                                            const std::optional<Input>& commanded) {
+  // The known calibration first (the identity changes nothing, bit for bit).
+  const Input u = calibration_.corrected(u_measured);
+  std::optional<double> range = range_measured;
+  if (range) *range = calibration_.corrected_range(*range);
   outage_started_ = outage_ended_ = false;
   MeasurementUpdate update;
   if (!started_) {

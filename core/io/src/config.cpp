@@ -311,6 +311,23 @@ Config read_config(const Reader& r) {
   c.ekf.bias_yaw_rate_std = r.positive("ekf.bias_yaw_rate_std", 10.0);
   c.ekf.bias_velocity_walk_std = r.number("ekf.bias_velocity_walk_std", 0.0, 10.0);
   c.ekf.bias_yaw_rate_walk_std = r.number("ekf.bias_yaw_rate_walk_std", 0.0, 10.0);
+  c.ekf.calibration_states = r.boolean("ekf.calibration_states");
+  if (c.ekf.calibration_states && c.ekf.bias_states) {
+    r.fail("ekf.calibration_states", r.value("ekf.calibration_states"),
+           "cannot be on with ekf.bias_states (choose one)");
+  }
+  c.ekf.speed_gain_std = r.positive("ekf.speed_gain_std", 10.0);
+  c.ekf.yaw_rate_gain_std = r.positive("ekf.yaw_rate_gain_std", 10.0);
+  c.ekf.range_offset_std = r.positive("ekf.range_offset_std", 100.0);
+  c.ekf.gain_walk_std = r.number("ekf.gain_walk_std", 0.0, 10.0);
+  c.ekf.range_offset_walk_std = r.number("ekf.range_offset_walk_std", 0.0, 10.0);
+  SensorCalibration& cal = c.estimator.calibration;
+  cal.speed_gain_i = r.number("calibration.speed_gain_i", 0.1, 10.0);
+  cal.speed_gain_j = r.number("calibration.speed_gain_j", 0.1, 10.0);
+  cal.yaw_rate_gain_i = r.number("calibration.yaw_rate_gain_i", 0.1, 10.0);
+  cal.yaw_rate_gain_j = r.number("calibration.yaw_rate_gain_j", 0.1, 10.0);
+  cal.range_scale = r.number("calibration.range_scale", 0.1, 10.0);
+  cal.range_offset = r.number("calibration.range_offset", -100.0, 100.0);
 
   c.estimator.kind = r.choice("estimator.kind", {"bank", "single"});
   c.estimator.swarm = r.choice("estimator.swarm", {"joint", "star"});

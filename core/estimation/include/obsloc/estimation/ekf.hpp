@@ -28,6 +28,13 @@ struct EkfParams {
   // m/s per sqrt(s): its drift
   double bias_velocity_walk_std = defaults::ekf::bias_velocity_walk_std;
   double bias_yaw_rate_walk_std = defaults::ekf::bias_yaw_rate_walk_std;  // rad/s per sqrt(s)
+  // Sensor-calibration states (calibrating_ekf.hpp): off = the paper's three-state filter.
+  bool calibration_states = defaults::ekf::calibration_states;
+  double speed_gain_std = defaults::ekf::speed_gain_std;        // prior std of each speed gain
+  double yaw_rate_gain_std = defaults::ekf::yaw_rate_gain_std;  // and of each yaw-rate gain
+  double range_offset_std = defaults::ekf::range_offset_std;    // m
+  double gain_walk_std = defaults::ekf::gain_walk_std;          // 1/sqrt(s)
+  double range_offset_walk_std = defaults::ekf::range_offset_walk_std;  // m per sqrt(s)
 };
 
 // Q: the covariance of the six measured inputs [vix, viy, ri, vjx, vjy, rj] (eq. 3).

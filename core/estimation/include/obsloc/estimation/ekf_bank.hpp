@@ -2,12 +2,14 @@
 // range-only localization: at the first range the bank starts one EKF per (bearing, yaw)
 // hypothesis on the range circle, weights each by its range likelihood, prunes the unlikely
 // and merges the coincident, and reports the most likely one. The filter of a hypothesis is
-// the paper's RelativeEkf, or BiasAugmentedEkf with odometry-bias states (ekf.bias_states).
+// the paper's RelativeEkf, BiasAugmentedEkf with odometry-bias states (ekf.bias_states), or
+// CalibratingEkf with sensor-calibration states (ekf.calibration_states).
 #pragma once
 
 #include <vector>
 
 #include "obsloc/estimation/bias_ekf.hpp"
+#include "obsloc/estimation/calibrating_ekf.hpp"
 #include "obsloc/estimation/ekf.hpp"
 #include "obsloc/estimation/estimator.hpp"
 
@@ -54,6 +56,7 @@ class FilterBank final : public RelativeEstimator {
 
 using EkfBank = FilterBank<RelativeEkf>;
 using BiasEkfBank = FilterBank<BiasAugmentedEkf>;
+using CalibratingEkfBank = FilterBank<CalibratingEkf>;
 
 // The single-EKF estimator of the paper, behind the same interface.
 template <class Filter>

@@ -8,6 +8,7 @@
 
 #include "obsloc/config/defaults.hpp"
 #include "obsloc/estimation/ekf.hpp"
+#include "obsloc/estimation/sensor_calibration.hpp"
 #include "obsloc/model/types.hpp"
 
 namespace obsloc {
@@ -57,6 +58,9 @@ struct EstimatorParams {
   // s: fuse time-stamped measurements this far behind now, whole_steps(fusion_lag, dt) steps
   // (fusion_horizon.hpp); 0: on arrival, as current.
   double fusion_lag = defaults::estimator::fusion_lag;
+  // The `calibration:` section: applied to every measurement before the filter (the pair's
+  // estimator driver, estimator_runner.hpp).
+  SensorCalibration calibration;
 };
 
 std::unique_ptr<RelativeEstimator> make_estimator(const EstimatorParams& estimator,

@@ -52,11 +52,13 @@ class EstimatorRunner {
   // Moves the estimate to `utime` (> the current one once started; throws
   // std::invalid_argument otherwise, or for an interval off the trial.dt grid with a fusion
   // lag). u: both robots' measured inputs over the interval; dh = h_j - h_i for the range
-  // model; range: a range that arrived at `utime`, if any; commanded: the velocities
+  // model; range: a range that arrived at `utime`, if any (both corrected by the known
+  // calibration, estimator.calibration, before use); commanded: the velocities
   // commanded over the interval (the fusion horizon predicts with them where measured ones
   // have not arrived; default u).
-  MeasurementUpdate advance(std::int64_t utime, const Input& u, double dh,
-                            std::optional<double> range, const MeasurementTimes& measured = {},
+  MeasurementUpdate advance(std::int64_t utime, const Input& u_measured, double dh,
+                            std::optional<double> range_measured,
+                            const MeasurementTimes& measured = {},
                             const std::optional<Input>& commanded = std::nullopt);
 
   bool started() const { return started_; }
@@ -85,6 +87,7 @@ class EstimatorRunner {
   std::optional<std::int64_t> grid_step(std::int64_t utime) const;
 
   EkfParams ekf_;  // the range noise and gate
+  SensorCalibration calibration_;  // applied to u and the range first
   FusionHorizon fusion_;
   std::int64_t step_us_;
   std::int64_t stale_us_;

@@ -2,6 +2,9 @@
 // (paper eq. 6) and the Lie-derivative observability matrix O (eq. 5) of any measurement.
 #pragma once
 
+#include <array>
+#include <vector>
+
 #include <Eigen/Core>
 #include <ceres/jet.h>
 
@@ -25,38 +28,60 @@ double f_O(double px, double py, const Rotation2d& R, const PlanarInput& v,
            Eigen::Matrix<double, 1, 7>* gradient);
 
 // x as jets of its own scalar type with unit derivatives along each coordinate.
-template <typename T>
-Eigen::Matrix<ceres::Jet<T, 3>, 3, 1> seed(const Eigen::Matrix<T, 3, 1>& x) {
-  Eigen::Matrix<ceres::Jet<T, 3>, 3, 1> xj;
-  for (int i = 0; i < 3; ++i) {
+template <typename T, int N>
+Eigen::Matrix<ceres::Jet<T, N>, N, 1> seed(const Eigen::Matrix<T, N, 1>& x) {
+  Eigen::Matrix<ceres::Jet<T, N>, N, 1> xj;
+  for (int i = 0; i < N; ++i) {
     xj[i].a = x[i];
     xj[i].v[i] = constant<T>(1.0);
   }
   return xj;
 }
 
-// Eq. 5 building block: the K-th Lie derivative L_f^K h of a measurement function h along
-// the relative dynamics f (eq. 1) with the input held constant. H is a functor
-// `template <typename T> T operator()(const Eigen::Matrix<T, 3, 1>& x) const`.
-// Gradients are taken with nested Ceres jets, so any smooth h works.
+// Eq. 1 as a functor of (state, input), for the Lie derivatives below.
+struct RelativeDynamics {
+  template <typename T>
+  Eigen::Matrix<T, 3, 1> operator()(const Eigen::Matrix<T, 3, 1>& x, const Input& u) const {
+    return relative_dynamics(x, u);
+  }
+};
+
+// Mixed Lie derivatives L_{f(., u[K-1])} ... L_{f(., u[0])} h of a measurement function h
+// along dynamics f of an N-dimensional state, the input held at u[0] for the first, u[1] for
+// the second, ... (eq. 5's use one input for all). H is a functor
+// `template <typename T> T operator()(const Eigen::Matrix<T, N, 1>& z) const`, F one
+// `template <typename T> Eigen::Matrix<T, N, 1> operator()(const Eigen::Matrix<T, N, 1>& z,
+// const Input& u) const`. Gradients are taken with nested Ceres jets, so any smooth h, f work.
 template <int K>
-struct LieDerivative {
-  template <typename T, typename H>
-  static T eval(const H& h, const Eigen::Matrix<T, 3, 1>& x, const Input& u) {
-    const Eigen::Matrix<ceres::Jet<T, 3>, 3, 1> xj = seed(x);
-    const ceres::Jet<T, 3> previous = LieDerivative<K - 1>::eval(h, xj, u);  // L^{K-1} h and its gradient
-    const Eigen::Matrix<T, 3, 1> f = relative_dynamics(x, u);
-    T out = previous.v[0] * f[0];
-    for (int i = 1; i < 3; ++i) out += previous.v[i] * f[i];
-    return out;  // L^K h = grad(L^{K-1} h) . f
+struct MixedLieDerivative {
+  template <typename T, int N, typename H, typename F>
+  static T eval(const H& h, const F& f, const Eigen::Matrix<T, N, 1>& z, const Input* u) {
+    // L^{K-1} h and its gradient
+    const ceres::Jet<T, N> previous = MixedLieDerivative<K - 1>::eval(h, f, seed(z), u);
+    const Eigen::Matrix<T, N, 1> fz = f(z, u[K - 1]);
+    T out = previous.v[0] * fz[0];
+    for (int i = 1; i < N; ++i) out += previous.v[i] * fz[i];
+    return out;  // L^K h = grad(L^{K-1} h) . f(., u[K-1])
   }
 };
 
 template <>
-struct LieDerivative<0> {
+struct MixedLieDerivative<0> {
+  template <typename T, int N, typename H, typename F>
+  static T eval(const H& h, const F& /*f*/, const Eigen::Matrix<T, N, 1>& z, const Input* /*u*/) {
+    return h(z);
+  }
+};
+
+// Eq. 5 building block: the K-th Lie derivative L_f^K h along eq. 1 with the input held
+// constant.
+template <int K>
+struct LieDerivative {
   template <typename T, typename H>
-  static T eval(const H& h, const Eigen::Matrix<T, 3, 1>& x, const Input& /*u*/) {
-    return h(x);
+  static T eval(const H& h, const Eigen::Matrix<T, 3, 1>& x, const Input& u) {
+    std::array<Input, K> inputs;
+    inputs.fill(u);
+    return MixedLieDerivative<K>::eval(h, RelativeDynamics{}, x, inputs.data());
   }
 };
 
@@ -75,6 +100,28 @@ Eigen::Matrix3d observability_matrix(const H& h, const State& x, const Input& u)
   o.row(1) = lie_derivative_gradient<1>(h, x, u);
   o.row(2) = lie_derivative_gradient<2>(h, x, u);
   return o;
+}
+
+// The observability codistribution of (f, h) at z up to second order, for a state whose
+// parameters only show under changing inputs: the gradients of h, of L_a h and of L_b L_a h
+// for every input a, b of `inputs` (1 + n + n^2 rows). Its rank is the number of directions
+// of z the measurement sees locally; a rank below N names an unobservable combination.
+template <int N, typename H, typename F>
+Eigen::Matrix<double, Eigen::Dynamic, N> observability_codistribution(
+    const H& h, const F& f, const Eigen::Matrix<double, N, 1>& z, const std::vector<Input>& inputs) {
+  const auto n = static_cast<int>(inputs.size());
+  Eigen::Matrix<double, Eigen::Dynamic, N> rows(1 + n + n * n, N);
+  const auto zj = seed(z);
+  rows.row(0) = MixedLieDerivative<0>::eval(h, f, zj, inputs.data()).v.transpose();
+  for (int a = 0; a < n; ++a) {
+    const Input first[1] = {inputs[a]};
+    rows.row(1 + a) = MixedLieDerivative<1>::eval(h, f, zj, first).v.transpose();
+    for (int b = 0; b < n; ++b) {
+      const Input both[2] = {inputs[a], inputs[b]};
+      rows.row(1 + n + a * n + b) = MixedLieDerivative<2>::eval(h, f, zj, both).v.transpose();
+    }
+  }
+  return rows;
 }
 
 // Measurement functions for observability_matrix.

@@ -3,6 +3,8 @@
 // the simulator's checks and the observability code all call it.
 #pragma once
 
+#include <type_traits>
+
 #include <Eigen/Core>
 
 #include "obsloc/model/jet_scalar.hpp"
@@ -21,17 +23,26 @@ Eigen::Matrix<T, 2, 1> relative_velocity(const Rotation2<T>& R, const T& vix, co
 }
 
 // Eq. 1: xdot = f(x, u) = [ v_rel + r_i [y, -x],  r_j - r_i ].
-// Templated on the scalar so that Ceres jets can differentiate it (observability.hpp).
+// Templated on the scalar so that Ceres jets can differentiate it (observability.hpp); the
+// input has the state's scalar type where it is itself estimated (calibration_model.hpp).
 template <typename T>
-Eigen::Matrix<T, 3, 1> relative_dynamics(const Eigen::Matrix<T, 3, 1>& x, const Input& u) {
-  auto k = [&](int i) { return constant<T>(static_cast<double>(u[i])); };
+Eigen::Matrix<T, 3, 1> relative_dynamics(const Eigen::Matrix<T, 3, 1>& x,
+                                         const Eigen::Matrix<T, 6, 1>& u) {
   const Eigen::Matrix<T, 2, 1> v =
-      relative_velocity(Rotation2<T>(x[2]), k(kVix), k(kViy), k(kVjx), k(kVjy));
+      relative_velocity(Rotation2<T>(x[2]), u[kVix], u[kViy], u[kVjx], u[kVjy]);
   Eigen::Matrix<T, 3, 1> xdot;
-  xdot[0] = v[0] + k(kRi) * x[1];
-  xdot[1] = v[1] - k(kRi) * x[0];
-  xdot[2] = k(kRj) - k(kRi);
+  xdot[0] = v[0] + u[kRi] * x[1];
+  xdot[1] = v[1] - u[kRi] * x[0];
+  xdot[2] = u[kRj] - u[kRi];
   return xdot;
+}
+
+// Eq. 1 on jets with a measured (constant) input.
+template <typename T, std::enable_if_t<!std::is_same_v<T, double>, int> = 0>
+Eigen::Matrix<T, 3, 1> relative_dynamics(const Eigen::Matrix<T, 3, 1>& x, const Input& u) {
+  Eigen::Matrix<T, 6, 1> ut;
+  for (int i = 0; i < 6; ++i) ut[i] = constant<T>(u[i]);
+  return relative_dynamics(x, ut);
 }
 
 // Continuous-time Jacobians of eq. 1: df/dx (3x3) and df/du (3x6).
