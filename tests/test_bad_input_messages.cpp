@@ -11,6 +11,7 @@
 #include "obsloc/io/config.hpp"
 #include "obsloc/estimation/estimator_runner.hpp"
 #include "obsloc/io/flight_log.hpp"
+#include "obsloc/io/swarm_flight_csv.hpp"
 #include "obsloc/app/live_nodes.hpp"
 #include "lcm_test_messages.hpp"
 
@@ -148,6 +149,37 @@ TEST(BadInputMessages, CsvAbsurdRangeTimeJumpBinaryAndEmptyFiles) {
   FlightLog extra;
   EXPECT_EQ(csv_error("t,vix,viy,vjx,vjy,range,battery\n0,0,0,0,0,1,low\n", false, &extra), "");
   EXPECT_EQ(extra.stats.ignored_columns, std::vector<std::string>{"battery"});
+}
+
+// Issue 20, item 4: the swarm's CSV reader has the pair's line cap and quotes bytes escaped;
+// is_swarm_flight_csv says "no" to such a file instead of throwing without a file name.
+TEST(BadInputMessages, SwarmCsvLineCapAndEscapedBytes) {
+  const std::string h = "t,vx_0,vy_0,vx_1,vy_1,vx_2,vy_2,range_0_1\n";
+  const std::string row = "0,0,0,0,0,0,0,1\n";
+  auto swarm_error = [](const std::string& text) -> std::string {
+    std::istringstream in(text);
+    try {
+      read_swarm_flight_csv(in, "swarm.csv");
+    } catch (const FlightLogError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  const std::string nul(200000, '\0');
+  EXPECT_THAT(swarm_error(h + row + nul),
+              HasSubstr("swarm.csv:3: line longer than 65536 bytes (a flight CSV row is at most a few "
+                        "KB): not a flight CSV row; it starts '\\x00\\x00"));
+  EXPECT_LT(swarm_error(h + row + nul).size(), 300u);
+  {
+    std::istringstream in(nul);
+    EXPECT_FALSE(is_swarm_flight_csv(in));
+  }
+  EXPECT_THAT(swarm_error(h + std::string("0,0,\x01\x80\r", 7) + "0,0,0,0,1\n"),
+              HasSubstr("swarm.csv:2: 3 fields, the header has 8"));
+  EXPECT_THAT(swarm_error(h + std::string("0,0,\x01\x80,0,0,0,0,1\n", 17)),
+              HasSubstr("swarm.csv:2: column 'vy_0' (field 3): value '\\x01\\x80': not a number"));
+  EXPECT_THAT(swarm_error(std::string("\xff\xfe,vx_0\n0,1\n", 12)),
+              HasSubstr("swarm.csv:1: required column 't' is missing (header: \\xFF\\xFE,vx_0)"));
 }
 
 }  // namespace

@@ -264,6 +264,100 @@ TEST(FlightCsv, UnderflowReadsAsZeroAndPlusSignIsAccepted) {
   EXPECT_TRUE(std::signbit(*log.samples[0].odometry[1].vy));
 }
 
+// Issue 20, item 4: an endless stream of bytes with no line end, standing in for a 1-GB file
+// of NUL bytes; counts what the reader takes from it.
+class EndlessBytes : public std::streambuf {
+ public:
+  explicit EndlessBytes(std::string prefix, char fill) : prefix_(std::move(prefix)), fill_(fill) {}
+  std::size_t taken() const { return taken_; }
+
+ protected:
+  int_type underflow() override {
+    chunk_.assign(4096, fill_);
+    if (!prefix_.empty()) {
+      chunk_ = prefix_;
+      prefix_.clear();
+    }
+    setg(chunk_.data(), chunk_.data(), chunk_.data() + chunk_.size());
+    taken_ += chunk_.size();
+    return traits_type::to_int_type(chunk_[0]);
+  }
+
+ private:
+  std::string prefix_, chunk_;
+  char fill_;
+  std::size_t taken_ = 0;
+};
+
+TEST(FlightCsv, ALineLongerThanTheCapIsAnErrorNamingFileAndLineNotReadWhole) {
+  const std::string good = "t,vix,viy,vjx,vjy,range\n0,0,0,0,0,1\n";
+  for (const bool skip : {false, true}) {
+    EndlessBytes bytes(good, '\0');
+    std::istream in(&bytes);
+    CsvReadOptions opt;
+    opt.skip_invalid = skip;
+    try {
+      read_flight_csv(in, "flight.csv", opt);
+      FAIL() << "an endless line was read";
+    } catch (const FlightLogError& e) {
+      const std::string m = e.what();
+      EXPECT_THAT(m, HasSubstr("flight.csv:3: line longer than 65536 bytes"));
+      EXPECT_THAT(m, HasSubstr("it starts '\\x00\\x00\\x00"));
+      EXPECT_LT(m.size(), 300u) << m;
+    }
+    // The reader stopped at the cap: at most one 4-KB chunk past it was taken.
+    EXPECT_LE(bytes.taken(), good.size() + 65536 + 4096);
+  }
+  // The cap itself is a line: 65536 bytes read, 65537 refused.
+  const std::string head = "t,vix,viy,vjx,vjy,range,";
+  for (const std::size_t len : {std::size_t{65536}, std::size_t{65537}}) {
+    const std::string header = head + std::string(len - head.size(), 'x');
+    const std::string e = error_of(header + "\n0,0,0,0,0,1,a\n");
+    if (len == 65536) {
+      EXPECT_EQ(e, "");
+    } else {
+      EXPECT_THAT(e, HasSubstr("flight.csv:1: line longer than 65536 bytes"));
+      EXPECT_THAT(e, HasSubstr("it starts 't,vix,viy,vjx,vjy,range,xxxxxxxxxxxxxxxx..."));
+    }
+  }
+  // A long header's ignored column is kept cut, for the report.
+  const FlightLog log = parse(head + std::string(1000, 'y') + "\n0,0,0,0,0,1,z\n");
+  ASSERT_EQ(log.stats.ignored_columns.size(), 1u);
+  EXPECT_EQ(log.stats.ignored_columns[0], std::string(80, 'y') + "... (1000 bytes)");
+}
+
+// Issue 20, item 4: what a message quotes of a file (a cell, a header) is escaped (\xNN, \r)
+// and cut, so random bytes never reach the terminal raw.
+TEST(FlightCsv, OffendingBytesAreEscapedAndCut) {
+  auto all_printable = [](const std::string& m) {
+    for (const char c : m)
+      if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) return false;
+    return true;
+  };
+  const std::string h = "t,vix,viy,vjx,vjy,range\n";
+  const std::string binary("\x89PNG\x1a\x00\xff\tz", 9);
+  std::string e = error_of(h + "0,0," + binary + ",0,0,1\n");
+  EXPECT_THAT(e, HasSubstr("flight.csv:2: column 'viy' (field 3): value '\\x89PNG\\x1A\\x00\\xFF\\tz': "
+                           "not a number"));
+  EXPECT_TRUE(all_printable(e)) << e;
+  e = error_of(h + "0,0," + std::string("\x01\xfe\t\x7f", 4) + ",0,0,1\n");
+  EXPECT_THAT(e, HasSubstr("value '\\x01\\xFE\\t\\x7F': not a number"));
+  e = error_of(h + "0,0," + std::string(10000, '7') + "x,0,0,1\n");
+  EXPECT_THAT(e, HasSubstr("value '" + std::string(80, '7') + "... (10001 bytes)': not a number"));
+  EXPECT_LT(e.size(), 250u);
+  // A header of random bytes.
+  Rng rng(5);
+  std::string noise;
+  for (int k = 0; k < 3000; ++k) {
+    const auto b = static_cast<char>(static_cast<int>(rng.uniform(0, 256)));
+    if (b != '\n' && b != '\r') noise += b;
+  }
+  e = error_of(noise + "\n0,1\n");
+  EXPECT_THAT(e, HasSubstr("flight.csv:1:"));
+  EXPECT_TRUE(all_printable(e)) << e;
+  EXPECT_LT(e.size(), 600u) << e;
+}
+
 TEST(FlightCsv, FileErrorsNameTheFile) {
   try {
     read_flight_csv("/nonexistent/flight.csv");

@@ -10,21 +10,55 @@
 #include <fmt/format.h>
 
 #include "obsloc/estimation/estimator.hpp"
+#include "obsloc/io/flight_log.hpp"
 
 namespace obsloc::csv {
 
-bool read_line(std::istream& in, std::string& line, long& line_no) {
+bool read_line(std::istream& in, std::string& line, long& line_no, const std::string& source) {
   line.clear();
-  std::istream::int_type c = in.get();
-  if (c == std::istream::traits_type::eof()) return false;
-  while (c != std::istream::traits_type::eof() && c != '\n' && c != '\r') {
-    line.push_back(static_cast<char>(c));
-    c = in.get();
+  std::streambuf* buf = in.rdbuf();
+  using traits = std::istream::traits_type;
+  if (!buf) {
+    in.setstate(std::ios::badbit);
+    return false;
   }
-  if (c == '\r' && in.peek() == '\n') in.get();
+  traits::int_type c = buf->sbumpc();
+  if (traits::eq_int_type(c, traits::eof())) {
+    in.setstate(std::ios::eofbit | std::ios::failbit);
+    return false;
+  }
+  while (!traits::eq_int_type(c, traits::eof()) && c != '\n' && c != '\r') {
+    if (line.size() == kMaxLineBytes) {
+      // line_no + 1: the line being read. Its first bytes say what the file is.
+      const std::string where = source.empty() ? fmt::format("line {}", line_no + 1)
+                                               : fmt::format("{}:{}", source, line_no + 1);
+      throw FlightLogError(fmt::format("{}: line longer than {} bytes (a flight CSV row is at "
+                                       "most a few KB): not a flight CSV row; it starts '{}'",
+                                       where, kMaxLineBytes, printable(line, 40, false)));
+    }
+    line.push_back(traits::to_char_type(c));
+    c = buf->sbumpc();
+  }
+  if (traits::eq_int_type(c, traits::eof())) in.setstate(std::ios::eofbit);
+  if (c == '\r' && traits::eq_int_type(buf->sgetc(), traits::to_int_type('\n'))) buf->sbumpc();
   if (line_no == 0 && line.compare(0, 3, "\xEF\xBB\xBF") == 0) line.erase(0, 3);
   ++line_no;
   return true;
+}
+
+std::string printable(const std::string& s, std::size_t max_chars, bool with_size) {
+  std::string out;
+  std::size_t k = 0;
+  for (; k < s.size() && out.size() < max_chars; ++k) {
+    const auto c = static_cast<unsigned char>(s[k]);
+    if (c == '\r') out += "\\r";
+    else if (c == '\n') out += "\\n";
+    else if (c == '\t') out += "\\t";
+    else if (c < 0x20 || c > 0x7e) out += fmt::format("\\x{:02X}", c);
+    else out += static_cast<char>(c);
+  }
+  if (k < s.size()) out += with_size ? fmt::format("... ({} bytes)", s.size()) : "...";
+  return out;
 }
 
 std::string trim(const std::string& s) {

@@ -3,6 +3,7 @@
 // reading a number cell, writing a double so that it reads back to the same bits.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <istream>
 #include <optional>
@@ -11,10 +12,23 @@
 
 namespace obsloc::csv {
 
+// The longest line a flight CSV may hold, in bytes (without its end). A swarm row of 8
+// robots with every column is about 3 KB; a longer line is not a row (a binary file, a run of
+// NUL bytes, a file with no line ends) and is not read into memory.
+inline constexpr std::size_t kMaxLineBytes = 65536;
+
 // The next line of `in` into `line`, without its end: "\n", "\r\n" or a lone "\r" (old Mac
 // and some loggers' line ends); on the first line (`line_no` 0) a UTF-8 byte-order mark is
-// dropped. Counts the line in `line_no`; false at the end of the input.
-bool read_line(std::istream& in, std::string& line, long& line_no);
+// dropped. Counts the line in `line_no`; false at the end of the input. A line longer than
+// kMaxLineBytes throws FlightLogError "SOURCE:LINE: line longer than 65536 bytes ...: not a
+// flight CSV row; it starts 'BYTES'" (printable(), below) after reading kMaxLineBytes + 1 of
+// its bytes; `source` names the input in it (empty: "line N: ...").
+bool read_line(std::istream& in, std::string& line, long& line_no, const std::string& source = "");
+
+// `s` as a message quotes it: bytes outside printable ASCII as \xNN (\r, \n, \t as such),
+// cut after about `max_chars` characters with "... (N bytes)" (`with_size` false: "..."): a
+// binary or huge cell, header or line never reaches the terminal raw or whole.
+std::string printable(const std::string& s, std::size_t max_chars = 80, bool with_size = true);
 
 // `s` without leading and trailing blanks (spaces, tabs).
 std::string trim(const std::string& s);

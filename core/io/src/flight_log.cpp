@@ -263,7 +263,7 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
   long prev_line = 0;
   std::string prev_t;
 
-  while (csv::read_line(in, line, line_no)) {
+  while (csv::read_line(in, line, line_no, source)) {
     const std::string stripped = trim(line);
     if (stripped.empty() || stripped[0] == '#') continue;
     const std::vector<std::string> fields = split_fields(line);
@@ -278,7 +278,7 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
         }
         const auto* it = std::find(std::begin(kColNames), std::end(kColNames), name);
         if (it == std::end(kColNames)) {
-          st.ignored_columns.push_back(name);
+          st.ignored_columns.push_back(csv::printable(name));
           continue;
         }
         const auto c = static_cast<std::size_t>(it - std::begin(kColNames));
@@ -292,7 +292,7 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
         if (is_required(static_cast<Col>(c)) && index[c] < 0) {
           throw FlightLogError(fmt::format(
               "{}:{}: required column '{}' is missing (header: {})", source, line_no, kColNames[c],
-              stripped));
+              csv::printable(stripped)));
         }
       }
       int truth_cols = 0;
@@ -325,8 +325,8 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
     }
     auto cell_msg = [&](int c, const std::string& reason) {
       return fmt::format("{}:{}: column '{}' (field {}): value '{}': {}", source, line_no,
-                         kColNames[c], index[c] + 1, fields[static_cast<std::size_t>(index[c])],
-                         reason);
+                         kColNames[c], index[c] + 1,
+                         csv::printable(fields[static_cast<std::size_t>(index[c])]), reason);
     };
     // A cell problem: an error, or (lenient) the cell counts as missing.
     auto bad_cell = [&](int c, const std::string& reason) {

@@ -77,9 +77,11 @@ std::optional<SwarmName> swarm_name(const std::string& name) {
   return std::nullopt;
 }
 
-// The first line that is neither blank nor a comment; false at the end.
-bool next_content_line(std::istream& in, std::string& line, long& line_no) {
-  while (csv::read_line(in, line, line_no)) {
+// The first line that is neither blank nor a comment; false at the end. Throws
+// FlightLogError for a line longer than csv::kMaxLineBytes.
+bool next_content_line(std::istream& in, std::string& line, long& line_no,
+                       const std::string& source) {
+  while (csv::read_line(in, line, line_no, source)) {
     const std::string stripped = csv::trim(line);
     if (!stripped.empty() && stripped[0] != '#') return true;
   }
@@ -101,7 +103,7 @@ Header read_header(const std::vector<std::string>& fields, const std::string& so
                    const std::string& line, FlightLogStats& st) {
   Header h;
   h.fields = fields.size();
-  h.names = fields;
+  for (const std::string& name : fields) h.names.push_back(csv::printable(name));
   auto error = [&](const std::string& what) {
     return FlightLogError(fmt::format("{}:{}: {}", source, line_no, what));
   };
@@ -119,27 +121,27 @@ Header read_header(const std::vector<std::string>& fields, const std::string& so
     if (std::find(pair_columns.begin(), pair_columns.end(), name) != pair_columns.end()) {
       throw error(fmt::format("column '{}' (field {}) is the two-robot format's; a swarm CSV names "
                               "each robot's columns by its index (vx_0, vy_0, ..., range_0_1; "
-                              "docs/flight-csv.md)", name, f + 1));
+                              "docs/flight-csv.md)", h.names[f], f + 1));
     }
     const std::optional<SwarmName> n = swarm_name(name);
     if (!n) {
-      st.ignored_columns.push_back(name);
+      st.ignored_columns.push_back(h.names[f]);
       continue;
     }
     Column c;
     c.q = n->q;
     c.a = robot_index(n->a);
     if (c.a < 0) {
-      throw error(fmt::format("column '{}' (field {}): robot index '{}' is not one of 0..{}", name,
-                              f + 1, n->a, kMaxRobots - 1));
+      throw error(fmt::format("column '{}' (field {}): robot index '{}' is not one of 0..{}", h.names[f],
+                              f + 1, csv::printable(n->a, 20), kMaxRobots - 1));
     }
     if (c.q == Quantity::kRange) {
       c.b = robot_index(n->b);
       if (c.b < 0) {
-        throw error(fmt::format("column '{}' (field {}): robot index '{}' is not one of 0..{}", name,
-                                f + 1, n->b, kMaxRobots - 1));
+        throw error(fmt::format("column '{}' (field {}): robot index '{}' is not one of 0..{}", h.names[f],
+                                f + 1, csv::printable(n->b, 20), kMaxRobots - 1));
       }
-      if (c.a == c.b) throw error(fmt::format("column '{}' (field {}): a range is between two robots", name, f + 1));
+      if (c.a == c.b) throw error(fmt::format("column '{}' (field {}): a range is between two robots", h.names[f], f + 1));
       if (c.a > c.b) {
         throw error(fmt::format("column '{}' (field {}): write the pair lower robot first, as '{}'", name,
                                 f + 1, column_name(Quantity::kRange, c.b, c.a)));
@@ -151,10 +153,10 @@ Header read_header(const std::vector<std::string>& fields, const std::string& so
     seen[c.key()] = f;
     columns.emplace_back(c, f);
   }
-  if (h.t < 0) throw error(fmt::format("required column 't' is missing (header: {})", csv::trim(line)));
+  if (h.t < 0) throw error(fmt::format("required column 't' is missing (header: {})", csv::printable(csv::trim(line))));
   for (const auto& [c, f] : columns)
     if (c.q == Quantity::kVx) h.robots = std::max(h.robots, c.a + 1);
-  if (h.robots == 0) throw error(fmt::format("no robot columns vx_0, vy_0, ... (header: {})", csv::trim(line)));
+  if (h.robots == 0) throw error(fmt::format("no robot columns vx_0, vy_0, ... (header: {})", csv::printable(csv::trim(line))));
   h.robot.assign(static_cast<std::size_t>(h.robots), {});
   for (auto& r : h.robot) r.fill(-1);
   for (const auto& [c, f] : columns) {
@@ -173,7 +175,8 @@ Header read_header(const std::vector<std::string>& fields, const std::string& so
     for (const Quantity q : {Quantity::kVx, Quantity::kVy}) {
       if (h.robot[static_cast<std::size_t>(k)][static_cast<std::size_t>(q)] < 0) {
         throw error(fmt::format("required column '{}' is missing (robots 0..{}, from the vx_k columns; "
-                                "header: {})", column_name(q, k), h.robots - 1, csv::trim(line)));
+                                "header: {})", column_name(q, k), h.robots - 1,
+                                csv::printable(csv::trim(line))));
       }
     }
   }
@@ -183,7 +186,7 @@ Header read_header(const std::vector<std::string>& fields, const std::string& so
   }
   if (h.ranges.empty()) {
     throw error(fmt::format("no range column (range_k_l for the pair k < l, e.g. range_0_1; header: {})",
-                            csv::trim(line)));
+                            csv::printable(csv::trim(line))));
   }
   std::sort(h.ranges.begin(), h.ranges.end(), [](const auto& x, const auto& y) {
     return std::make_pair(x.first.a, x.first.b) < std::make_pair(y.first.a, y.first.b);
@@ -213,8 +216,12 @@ Header read_header(const std::vector<std::string>& fields, const std::string& so
 
 bool is_swarm_flight_csv(std::istream& in) {
   std::string line;
-  long line_no = 0;
-  if (!next_content_line(in, line, line_no)) return false;
+  try {
+    long line_no = 0;
+    if (!next_content_line(in, line, line_no, "")) return false;
+  } catch (const FlightLogError&) {
+    return false;  // not a CSV; the reader says why, naming the file
+  }
   bool swarm = false;
   for (const std::string& name : csv::split_fields(line)) {
     if (name == "vix") return false;
@@ -241,7 +248,7 @@ SwarmFlightLog read_swarm_flight_csv(std::istream& in, const std::string& source
 
   std::string line;
   long line_no = 0;
-  if (!next_content_line(in, line, line_no)) {
+  if (!next_content_line(in, line, line_no, source)) {
     if (in.bad()) throw FlightLogError(fmt::format("{}: read error", source));
     throw FlightLogError(fmt::format("{}: no header line (empty file?)", source));
   }
@@ -255,7 +262,7 @@ SwarmFlightLog read_swarm_flight_csv(std::istream& in, const std::string& source
   long prev_line = 0;
   std::string prev_t;
 
-  while (next_content_line(in, line, line_no)) {
+  while (next_content_line(in, line, line_no, source)) {
     const std::vector<std::string> fields = csv::split_fields(line);
     ++st.lines;
     auto bad_row = [&](const std::string& reason, const std::string& msg) {
@@ -271,7 +278,7 @@ SwarmFlightLog read_swarm_flight_csv(std::istream& in, const std::string& source
     auto cell_msg = [&](int f, const std::string& reason) {
       const auto field = static_cast<std::size_t>(f);
       return fmt::format("{}:{}: column '{}' (field {}): value '{}': {}", source, line_no, h.names[field],
-                         f + 1, fields[field], reason);
+                         f + 1, csv::printable(fields[field]), reason);
     };
     auto bad_cell = [&](int f, const std::string& reason) {
       const std::string msg = cell_msg(f, reason);
