@@ -254,6 +254,58 @@ TEST(BadInputLcmLog, ADamagedFirstSyncWordIsStillReadAsAnLcmLog) {
   EXPECT_EQ(log.stats.lines, 11);
 }
 
+// Issue 20, item 4: the reader streams the file through a window of kWindow bytes. Events
+// across the window's edges, a sync word split by it, and an event claiming more data than
+// kMaxData (in a file that holds it, so only the cap refuses it) are all read as in memory.
+TEST(BadInputLcmLog, StreamsThroughWindowsAndCapsAnEventsData) {
+  const Flight big = flight(6000);  // about 1.4 MB: events across the 1-MiB window's edge
+  ASSERT_GT(big.bytes.size(), EventLogReader::kWindow + 1000);
+  {
+    EventLogReader r(write("big.lcm", big.bytes));
+    EventLogEvent ev;
+    long n = 0;
+    bool offsets_match = true;
+    while (r.next(ev)) offsets_match = offsets_match && ev.offset == big.offsets[static_cast<std::size_t>(n++)];
+    EXPECT_EQ(n, 18000);
+    EXPECT_TRUE(offsets_match);
+    EXPECT_TRUE(r.damage().empty());
+    EXPECT_EQ(read_lcm_flight_log(write("big.lcm", big.bytes)).samples.size(), 6000u);
+  }
+  // Leading garbage whose end puts the first sync word across the window's edge.
+  const Flight f = flight(3);
+  for (std::size_t len = EventLogReader::kWindow - 4; len <= EventLogReader::kWindow; ++len) {
+    Bytes b(len, 0x00);
+    b.insert(b.end(), f.bytes.begin(), f.bytes.end());
+    EventLogReader r(write("edge.lcm", b));
+    EventLogEvent ev;
+    long n = 0;
+    while (r.next(ev)) ++n;
+    EXPECT_EQ(n, 9) << len;
+    ASSERT_EQ(r.damage().size(), 1u) << len;
+    EXPECT_EQ(r.damage()[0].skipped, static_cast<std::int64_t>(len)) << len;
+  }
+  // An event claiming kMaxData + 1 bytes of data that the file holds (sparse), then 3 steps.
+  const std::string path = temp_path("over_cap.lcm");
+  {
+    const Bytes head = event_bytes(0, "BIG", {}, EventLogReader::kMaxData + 1);
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out.write(reinterpret_cast<const char*>(head.data()), static_cast<std::streamsize>(head.size()));
+  }
+  fs::resize_file(path, fs::file_size(path) + EventLogReader::kMaxData + 1);
+  {
+    std::ofstream out(path, std::ios::binary | std::ios::app);
+    out.write(reinterpret_cast<const char*>(f.bytes.data()), static_cast<std::streamsize>(f.bytes.size()));
+  }
+  const FlightLog log = read_lcm_flight_log(path);
+  ASSERT_EQ(log.stats.damage.size(), 1u);
+  EXPECT_EQ(log.stats.damage[0].offset, 0);
+  EXPECT_THAT(log.stats.damage[0].what, HasSubstr("data length 16777217 above the 16 MiB"));
+  EXPECT_EQ(log.stats.damage[0].skipped, 28 + 3 + EventLogReader::kMaxData + 1);
+  EXPECT_EQ(log.stats.lines, 9);
+  EXPECT_EQ(log.samples.size(), 3u);
+  fs::remove(path);
+}
+
 TEST(BadInputLcmLog, NothingUsableIsAnErrorNamingTheFileAndTheDamage) {
   const Bytes cut = {0xED, 0xA1, 0xDA, 0x01, 0, 0, 0};
   const std::string path = write("only_cut.lcm", cut);

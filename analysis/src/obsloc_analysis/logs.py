@@ -15,7 +15,6 @@ from __future__ import annotations
 import csv
 import importlib
 import json
-import mmap
 import os
 import struct
 import sys
@@ -105,10 +104,12 @@ def types():
 # sync word silently, stops at an impossible length without saying where, and trusts the
 # claimed data length (a header claiming 2 GB crashes the interpreter). This one checks
 # every header against the file, reports each damaged stretch and resumes at the next
-# plausible event (the same rules as the C++ reader, core/src/event_log.cpp).
+# plausible event (the same rules as the C++ reader, core/io/src/event_log.cpp).
 
 _HEADER = struct.Struct(">4sqqii")  # sync, event number, timestamp, channel len, data len
 MAX_CHANNEL = 1000
+MAX_DATA = 16 * 1024 * 1024  # most data an event may hold (obsloc's messages are a few KB)
+WINDOW = 1 << 20             # bytes read at a time: a log is never mapped or loaded whole
 
 
 @dataclass
@@ -130,16 +131,52 @@ class Damage:
     what: str
 
 
-def _check_header(buf, pos: int):
+class _Window:
+    """A file read as a stream: the bytes at any position through a window of WINDOW bytes,
+    so that a log takes the same memory whatever its size."""
+
+    def __init__(self, f, size: int):
+        self.f, self.size = f, size
+        self.at, self.buf = 0, b""
+
+    def get(self, pos: int, n: int) -> bytes:
+        """The file's bytes [pos, pos + n), fewer at its end."""
+        if pos < self.at or pos + n > self.at + len(self.buf):
+            if n > WINDOW:  # an event's data larger than the window: read it directly
+                self.f.seek(pos)
+                return self.f.read(n)
+            self.f.seek(pos)
+            self.at, self.buf = pos, self.f.read(WINDOW)
+        return self.buf[pos - self.at:pos - self.at + n]
+
+    def find(self, sub: bytes, pos: int) -> int:
+        """The offset of the first ``sub`` at or after pos, -1 if none."""
+        while pos + len(sub) <= self.size:
+            if pos < self.at or pos + len(sub) > self.at + len(self.buf):
+                self.f.seek(pos)
+                self.at, self.buf = pos, self.f.read(WINDOW)
+            i = self.buf.find(sub, pos - self.at)
+            if i >= 0:
+                return self.at + i
+            end = self.at + len(self.buf)
+            if end >= self.size:
+                return -1
+            pos = end - len(sub) + 1  # a match across the window's edge
+            self.f.seek(pos)
+            self.at, self.buf = pos, self.f.read(WINDOW)
+        return -1
+
+
+def _check_header(win: _Window, pos: int):
     """(problem or "", cut): why the event header at pos is unusable; cut: the file ends
     inside the event."""
-    left = len(buf) - pos
+    left = win.size - pos
     if left < _HEADER.size:
-        head = bytes(buf[pos:pos + 4])
+        head = win.get(pos, 4)
         cut = LCM_SYNC.startswith(head)
         return (f"event header cut off ({left} of {_HEADER.size} bytes)" if cut
                 else "bad sync word"), cut
-    sync, _, _, chlen, datalen = _HEADER.unpack_from(buf, pos)
+    sync, _, _, chlen, datalen = _HEADER.unpack(win.get(pos, _HEADER.size))
     if sync != LCM_SYNC:
         return f"bad sync word 0x{sync.hex()}", False
     if chlen <= 0 or chlen >= MAX_CHANNEL:
@@ -149,45 +186,49 @@ def _check_header(buf, pos: int):
     need = _HEADER.size + chlen + datalen
     if need > left:
         return f"event claims {need} bytes ({datalen} of data), the file has {left} from there", True
-    ch = buf[pos + _HEADER.size:pos + _HEADER.size + chlen]
+    if datalen > MAX_DATA:
+        return (f"data length {datalen} above the {MAX_DATA >> 20} MiB an event may hold here "
+                "(obsloc's messages are a few KB)"), False
+    ch = win.get(pos + _HEADER.size, chlen)
     if not (ch.isascii() and ch.decode("ascii").isprintable()):
         return "channel name is not printable text", False
     return "", False
 
 
 def read_events(path: Path, damage: List[Damage]):
-    """Yields the whole events of an LCM event log; damaged stretches are skipped to the
-    next plausible event header and appended to ``damage``."""
-    with open(path, "rb") as f:
+    """Yields the whole events of an LCM event log, read as a stream (memory independent of
+    the file's size); damaged stretches are skipped to the next plausible event header and
+    appended to ``damage``."""
+    with open(path, "rb", buffering=0) as f:
         size = os.fstat(f.fileno()).st_size
-        if size == 0:
-            return
-        with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as buf:
-            pos, n = 0, 0
-            while pos < size:
-                why, cut = _check_header(buf, pos)
-                if why:
-                    good = -1
-                    cand = buf.find(LCM_SYNC, pos + 1)
-                    while cand >= 0:
-                        if not _check_header(buf, cand)[0]:
-                            good = cand
-                            break
-                        cand = buf.find(LCM_SYNC, cand + 1)
-                    at_end = good < 0
-                    if at_end and cut:
-                        why = "the last event is cut off: " + why
-                    damage.append(Damage(pos, n, (size if at_end else good) - pos, at_end, why))
-                    if at_end:
-                        return
-                    pos = good
-                _, eventnum, timestamp, chlen, datalen = _HEADER.unpack_from(buf, pos)
-                start = pos + _HEADER.size
-                channel = bytes(buf[start:start + chlen]).decode("ascii")
-                data = bytes(buf[start + chlen:start + chlen + datalen])
-                n += 1
-                yield Event(n, pos, eventnum, timestamp, channel, data)
-                pos = start + chlen + datalen
+        win = _Window(f, size)
+        pos, n = 0, 0
+        while pos < size:
+            why, cut = _check_header(win, pos)
+            if why:
+                good = -1
+                cand = win.find(LCM_SYNC, pos + 1)
+                while cand >= 0:
+                    if not _check_header(win, cand)[0]:
+                        good = cand
+                        break
+                    cand = win.find(LCM_SYNC, cand + 1)
+                at_end = good < 0
+                if at_end and cut:
+                    why = "the last event is cut off: " + why
+                damage.append(Damage(pos, n, (size if at_end else good) - pos, at_end, why))
+                if at_end:
+                    return
+                pos = good
+            _, eventnum, timestamp, chlen, datalen = _HEADER.unpack(win.get(pos, _HEADER.size))
+            start = pos + _HEADER.size
+            channel = win.get(start, chlen).decode("ascii")
+            data = win.get(start + chlen, datalen)
+            if len(data) != datalen:
+                raise OSError(0, f"read error at byte {start + chlen} (the file shrank)")
+            n += 1
+            yield Event(n, pos, eventnum, timestamp, channel, data)
+            pos = start + chlen + datalen
 
 
 # ---------------------------------------------------------------------------------------

@@ -6,7 +6,6 @@
 #include "obsloc/io/event_log.hpp"
 
 #include <fcntl.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -44,46 +43,94 @@ std::string EventLogDamage::describe(const std::string& path) const {
 }
 
 EventLogReader::EventLogReader(const std::string& path) : path_(path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) {
+  fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd_ < 0) {
     throw std::runtime_error(fmt::format("{}: cannot open ({})", path, std::strerror(errno)));
   }
   struct stat st {};
-  const bool stat_ok = ::fstat(fd, &st) == 0;
+  const bool stat_ok = ::fstat(fd_, &st) == 0;
   if (!stat_ok || !S_ISREG(st.st_mode)) {
     const std::string why = stat_ok ? "not a regular file" : std::strerror(errno);
-    ::close(fd);
+    ::close(fd_);
     throw std::runtime_error(fmt::format("{}: cannot read ({})", path, why));
   }
   size_ = static_cast<std::int64_t>(st.st_size);
-  if (size_ > 0) {
-    void* p = ::mmap(nullptr, static_cast<std::size_t>(size_), PROT_READ, MAP_PRIVATE, fd, 0);
-    if (p == MAP_FAILED) {
-      const int err = errno;
-      ::close(fd);
-      throw std::runtime_error(fmt::format("{}: cannot read ({})", path, std::strerror(err)));
-    }
-    data_ = static_cast<const unsigned char*>(p);
-  }
-  ::close(fd);  // the mapping stays valid
+#ifdef POSIX_FADV_SEQUENTIAL
+  ::posix_fadvise(fd_, 0, 0, POSIX_FADV_SEQUENTIAL);  // a hint only: read ahead
+#endif
 }
 
 EventLogReader::~EventLogReader() {
-  if (data_) ::munmap(const_cast<unsigned char*>(data_), static_cast<std::size_t>(size_));
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void EventLogReader::load_window(std::int64_t pos) {
+  const auto want = static_cast<std::size_t>(std::min<std::int64_t>(
+      static_cast<std::int64_t>(kWindow), std::max<std::int64_t>(size_ - pos, 0)));
+  window_.resize(want);
+  window_at_ = pos;
+  std::size_t got = 0;
+  while (got < want) {
+    const ssize_t n = ::pread(fd_, window_.data() + got, want - got,
+                              static_cast<off_t>(pos + static_cast<std::int64_t>(got)));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      throw std::runtime_error(fmt::format("{}: read error at byte {} ({})", path_,
+                                           pos + static_cast<std::int64_t>(got),
+                                           n < 0 ? std::strerror(errno) : "the file shrank"));
+    }
+    got += static_cast<std::size_t>(n);
+  }
 }
 
 bool EventLogReader::read_at(std::int64_t pos, void* buf, std::size_t n) {
   if (pos < 0 || pos + static_cast<std::int64_t>(n) > size_) return false;
-  if (n > 0) std::memcpy(buf, data_ + pos, n);
+  if (n == 0) return true;
+  const std::int64_t end = pos + static_cast<std::int64_t>(n);
+  const auto window_end = window_at_ + static_cast<std::int64_t>(window_.size());
+  if (pos < window_at_ || end > window_end) {
+    if (n > kWindow) {  // an event's data larger than the window: read it directly
+      window_.clear();
+      window_.shrink_to_fit();
+      window_at_ = 0;
+      auto* out = static_cast<unsigned char*>(buf);
+      std::size_t got = 0;
+      while (got < n) {
+        const ssize_t r = ::pread(fd_, out + got, n - got,
+                                  static_cast<off_t>(pos + static_cast<std::int64_t>(got)));
+        if (r < 0 && errno == EINTR) continue;
+        if (r <= 0) {
+          throw std::runtime_error(fmt::format("{}: read error at byte {} ({})", path_,
+                                               pos + static_cast<std::int64_t>(got),
+                                               r < 0 ? std::strerror(errno) : "the file shrank"));
+        }
+        got += static_cast<std::size_t>(r);
+      }
+      return true;
+    }
+    load_window(pos);
+  }
+  std::memcpy(buf, window_.data() + (pos - window_at_), n);
   return true;
 }
 
 std::int64_t EventLogReader::find_sync(std::int64_t from) {
-  if (from < 0 || from + 4 > size_) return -1;
   const unsigned char sync[4] = {0xED, 0xA1, 0xDA, 0x01};
-  const unsigned char* end = data_ + size_;
-  const unsigned char* at = std::search(data_ + from, end, sync, sync + 4);
-  return at == end ? -1 : at - data_;
+  while (from >= 0 && from + 4 <= size_) {
+    if (from < window_at_ || from + 4 > window_at_ + static_cast<std::int64_t>(window_.size())) {
+      load_window(from);
+    }
+    const unsigned char* begin = window_.data() + (from - window_at_);
+    const unsigned char* end = window_.data() + window_.size();
+    const unsigned char* at = std::search(begin, end, sync, sync + 4);
+    if (at != end) return window_at_ + (at - window_.data());
+    // Not in this window: go on from its last 3 bytes (a sync word across the boundary).
+    const std::int64_t window_end = window_at_ + static_cast<std::int64_t>(window_.size());
+    if (window_end >= size_) return -1;
+    from = window_end - 3;
+    load_window(from);
+  }
+  return -1;
 }
 
 std::string EventLogReader::check_header(std::int64_t pos, bool* cut) {
@@ -113,6 +160,10 @@ std::string EventLogReader::check_header(std::int64_t pos, bool* cut) {
     *cut = true;
     return fmt::format("event claims {} bytes ({} of data), the file has {} from there", need,
                        data_len, left);
+  }
+  if (data_len > kMaxData) {
+    return fmt::format("data length {} above the {} MiB an event may hold here (obsloc's "
+                       "messages are a few KB)", data_len, kMaxData / (1024 * 1024));
   }
   std::string channel(static_cast<std::size_t>(channel_len), '\0');
   if (!read_at(pos + kHeader, channel.data(), channel.size())) return "unreadable";

@@ -4,7 +4,10 @@
 // the first impossible length, and allocates whatever length a header claims; this reader
 // instead checks every header against the file, reports each damaged stretch (byte offset,
 // how many whole events came before it, what was wrong, how many bytes were skipped) and
-// goes on at the next plausible event header, so that nothing readable is lost.
+// goes on at the next plausible event header, so that nothing readable is lost. The file is
+// read as a stream through a window of kWindow bytes (never mapped or loaded whole), so the
+// memory a log takes is independent of its size: one event (at most kMaxData bytes of data)
+// and the window.
 #pragma once
 
 #include <cstddef>
@@ -53,14 +56,25 @@ class EventLogReader {
 
   // Longest channel name accepted (LCM's own readers use the same bound).
   static constexpr std::int32_t kMaxChannel = 1000;
+  // Most data an event may hold (16 MiB; obsloc's largest message, TRIAL_META with its
+  // config, is a few KB). A header claiming more is damage, as an impossible length is: the
+  // reader never allocates what a corrupt header claims.
+  static constexpr std::int32_t kMaxData = 16 * 1024 * 1024;
+  // Bytes read from the file at a time (the window headers and sync words are looked for in).
+  static constexpr std::size_t kWindow = 1 << 20;
 
  private:
   // Why the event header at `pos` is not usable ("" if it is); *cut: the file ends inside it.
   std::string check_header(std::int64_t pos, bool* cut);
+  // Copies the file's bytes [pos, pos + n) to buf; false if they are not all in the file.
   bool read_at(std::int64_t pos, void* buf, std::size_t n);
+  // Loads the window with the file's bytes from `pos` (as many as there are, up to kWindow).
+  void load_window(std::int64_t pos);
   std::int64_t find_sync(std::int64_t from);
   std::string path_;
-  const unsigned char* data_ = nullptr;  // the file, memory-mapped (read only)
+  int fd_ = -1;
+  std::vector<unsigned char> window_;  // the file's bytes [window_at_, window_at_ + size)
+  std::int64_t window_at_ = 0;
   std::int64_t size_ = 0;
   std::int64_t pos_ = 0;
   long events_ = 0;
