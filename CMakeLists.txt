@@ -19,6 +19,16 @@ add_library(obsloc_warnings INTERFACE)
 target_compile_options(obsloc_warnings INTERFACE -Wall -Wextra -Wpedantic
   $<$<BOOL:${OBSLOC_WERROR}>:-Werror>)
 option(OBSLOC_FUZZ "Build the libFuzzer targets in tests/fuzz (clang; see tools/scripts/fuzz.sh)" OFF)
+# The Python module `obsloc` (tools/python, nanobind from the venv): not in the sanitizer and
+# fuzz builds, whose instrumented code a plain Python cannot load. The core libraries go into
+# it (a shared object) as well as into the programs, so they are compiled position-independent.
+option(OBSLOC_PYTHON "Build the Python module obsloc (tools/python)" ON)
+if(OBSLOC_SANITIZE OR OBSLOC_FUZZ)
+  set(OBSLOC_PYTHON OFF)
+endif()
+if(OBSLOC_PYTHON)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
 if(OBSLOC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

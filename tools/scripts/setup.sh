@@ -56,3 +56,10 @@ if [ ! -f "$build_dir/CMakeCache.txt" ]; then
   cmake -S . -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE="$build_type" ${OBSLOC_CMAKE_ARGS:-}
 fi
 cmake --build "$build_dir" --parallel "$(nproc)"
+
+# The Python module obsloc (tools/python) is built into $build_dir/python: a .pth file puts that
+# directory on .venv's path, so that `.venv/bin/python -c 'import obsloc'` works.
+if [ -d "$build_dir/python" ]; then
+  site="$(.venv/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"
+  echo "$(cd "$build_dir/python" && pwd)" > "$site/obsloc-module.pth"
+fi

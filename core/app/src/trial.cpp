@@ -2,6 +2,7 @@
 #include "obsloc/app/trial.hpp"
 
 #include <chrono>
+#include <limits>
 #include <memory>
 #include <optional>
 
@@ -27,6 +28,10 @@ Simulator trial_simulator(const SimParams& params, std::uint64_t seed,
 }
 
 TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
+  return run_trial(loaded, spec, TrialHooks{});
+}
+
+TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec, const TrialHooks& hooks) {
   const auto wall_start = std::chrono::steady_clock::now();
   const Config& cfg = loaded.config;
   const double dt = cfg.trial.dt;
@@ -36,7 +41,11 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
   EstimatorRunner estimator(cfg.estimator, cfg.ekf, dt);
   estimator.advance(0, Input::Zero(), 0.0, std::nullopt);  // the clock starts at step 0
   const Task task(cfg.task);
-  std::unique_ptr<Controller> controller = make_controller(spec.controller, cfg, spec.seed);
+  std::unique_ptr<Controller> owned;
+  if (hooks.controller == nullptr) owned = make_controller(spec.controller, cfg, spec.seed);
+  Controller* const controller = hooks.controller != nullptr ? hooks.controller : owned.get();
+  TrialSeries* const series = hooks.series;
+  if (series != nullptr) series->reserve(steps);
   MessageSink sink(spec.log_path, spec.lcm_url);
   sink.write(run_meta(controller->name(), spec.seed, spec.trial_index, loaded));
 
@@ -46,6 +55,12 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
     sink.write(truth_record(utime, sim));
     sink.write(estimate_record(estimator));
     tally.estimate(static_cast<double>(step) * dt, estimator.state(), sim.relative_truth());
+    if (series != nullptr) {
+      series->t.push_back(static_cast<double>(step) * dt);
+      series->truth.push_back(sim.relative_truth());
+      series->estimate.push_back(estimator.state());
+      series->covariance.push_back(estimator.covariance());
+    }
   };
   record(0);
 
@@ -81,6 +96,14 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec) {
     measured.range = step_utime(m.range_step, dt);
     const std::optional<double> range = m.has_range ? std::optional<double>(m.range) : std::nullopt;
     estimator.advance(utime_next, m.velocities, m.height_j - m.height_i, range, measured, u);
+    if (series != nullptr) {
+      series->command.push_back(u);
+      series->f_O.push_back(status.f_O);
+      series->solve_ms.push_back(status.solve_ms);
+      series->measured_velocities.push_back(m.velocities);
+      series->range.push_back(range.value_or(std::numeric_limits<double>::quiet_NaN()));
+      series->dh.push_back(m.height_j - m.height_i);
+    }
     record(k + 1);
   }
   sink.finish();

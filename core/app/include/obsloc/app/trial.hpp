@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "obsloc/app/trial_series.hpp"
+#include "obsloc/control/controller.hpp"
 #include "obsloc/io/config.hpp"
 #include "obsloc/sim/metrics.hpp"
 #include "obsloc/sim/simulator.hpp"
@@ -47,8 +49,16 @@ struct TrialResult {
   double wall_s = 0.0;
 };
 
+// What a caller brings to a trial besides its spec (the Python module: a controller written
+// in Python, the per-step values as arrays). Neither is owned; both may be null.
+struct TrialHooks {
+  Controller* controller = nullptr;  // flown instead of spec.controller's (its name is logged)
+  TrialSeries* series = nullptr;     // filled with the trial's per-step values
+};
+
 // Runs one trial. Throws std::runtime_error on I/O failures (the log is then left as .part).
 TrialResult run_trial(const LoadedConfig& config, const TrialSpec& spec);
+TrialResult run_trial(const LoadedConfig& config, const TrialSpec& spec, const TrialHooks& hooks);
 
 // The JSON object of `obsloc sim --json` (nulls for what does not apply).
 nlohmann::ordered_json to_json(const TrialResult& r);
