@@ -3,7 +3,11 @@
 #include <gtest/gtest.h>
 #include <gmock/gmock.h>
 
+#include <sys/resource.h>
+
 #include <cmath>
+#include <csignal>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -356,6 +360,54 @@ TEST(FlightCsv, OffendingBytesAreEscapedAndCut) {
   EXPECT_THAT(e, HasSubstr("flight.csv:1:"));
   EXPECT_TRUE(all_printable(e)) << e;
   EXPECT_LT(e.size(), 600u) << e;
+}
+
+// Issue 20, item 5: a failed write (here a file-size limit: EFBIG, as a full disk gives
+// ENOSPC) leaves neither PATH nor PATH.part, and the error names PATH and the reason.
+TEST(FlightCsv, AFailedWriteLeavesNoFileAndNamesThePathAndTheReason) {
+  FlightLog log;
+  log.source = "generated";
+  for (int k = 0; k < 2000; ++k) {
+    FlightSample s;
+    s.utime = 10000 * k;
+    s.odometry[0].vx = 0.1 * k;
+    s.odometry[1].vy = 1.0 / (k + 1);
+    s.range = 2.0 + 1e-3 * k;
+    log.samples.push_back(s);
+  }
+  const std::string dir = testing::TempDir() + "/obsloc_csv_write";
+  std::filesystem::create_directories(dir);
+  const std::string path = dir + "/f.csv";
+  std::filesystem::remove(path);
+  struct rlimit old {};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
+  void (*old_handler)(int) = std::signal(SIGXFSZ, SIG_IGN);
+  struct rlimit small = old;
+  small.rlim_cur = 4096;
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  std::string error;
+  try {
+    write_flight_csv(log, path);
+  } catch (const std::runtime_error& e) {
+    error = e.what();
+  }
+  setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_EQ(error, path + ": writing failed: File too large; nothing written");
+  EXPECT_FALSE(std::filesystem::exists(path));
+  EXPECT_FALSE(std::filesystem::exists(path + ".part"));
+  // With room, the same call writes the whole file and no .part.
+  write_flight_csv(log, path);
+  EXPECT_EQ(read_flight_csv(path).samples.size(), 2000u);
+  EXPECT_FALSE(std::filesystem::exists(path + ".part"));
+  // A directory that does not exist: named, nothing created.
+  try {
+    write_flight_csv(log, dir + "/no/such/f.csv");
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), HasSubstr(dir + "/no/such/f.csv: cannot open " + dir +
+                                    "/no/such/f.csv.part for writing: No such file or directory"));
+  }
 }
 
 TEST(FlightCsv, FileErrorsNameTheFile) {

@@ -6,6 +6,7 @@ file(READ ${OBSLOC_DEFAULT_CONFIG} OBSLOC_DEFAULT_YAML)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${OBSLOC_DEFAULT_CONFIG})
 configure_file(src/default_config.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp @ONLY)
 add_library(obsloc_io STATIC
+  src/atomic_file.cpp
   src/config.cpp
   src/csv_cells.cpp
   src/event_log.cpp

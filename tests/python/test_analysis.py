@@ -521,7 +521,7 @@ def test_unreadable_input_exits_nonzero_naming_the_file(tmp_path, content, data,
     bad = tmp_path / "bad.lcmlog"
     bad.write_bytes(content)
     rc, _, err = _cli(capsys, bad)
-    assert rc == 2
+    assert rc == 1  # a data error, as obsloc's (2: usage errors only)
     assert str(bad) in err and "error" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "bad-figures").exists()
     with pytest.raises(logs.LogError, match="bad.lcmlog"):
@@ -530,10 +530,30 @@ def test_unreadable_input_exits_nonzero_naming_the_file(tmp_path, content, data,
 
 def test_missing_input_and_empty_directory(tmp_path, data, capsys):
     rc, _, err = _cli(capsys, tmp_path / "nothing-here")
-    assert rc == 2 and "nothing-here" in err
+    assert rc == 1 and "nothing-here" in err
     (tmp_path / "empty").mkdir()
     rc, _, err = _cli(capsys, tmp_path / "empty")
-    assert rc == 2 and str(tmp_path / "empty") in err
+    assert rc == 1 and str(tmp_path / "empty") in err
+
+
+def test_usage_lines_name_the_console_scripts_and_usage_errors_exit_2(tmp_path):
+    """Issue 20, item 7: obsloc-plot's usage and errors name obsloc-plot, not python -m."""
+    for args, code in (([], 2), (["--bogus", "x"], 2), (["x", "--trial", "k"], 2),
+                       (["--help"], 0)):
+        r = _run([WRAPPER, *args], env=_env())
+        assert r.returncode == code, (args, r.stderr)
+        text = r.stdout if code == 0 else r.stderr
+        assert text.startswith("usage: obsloc-plot "), (args, text)
+        assert "python -m" not in text and "{plot,compare}" not in text, (args, text)
+        if code:
+            assert "obsloc-plot: error: " in r.stderr, (args, r.stderr)
+    r = _run([Path(sys.executable).with_name("obsloc-compare"), "--a", "x", "--b", "y", "--bogus"],
+             env=_env())
+    assert r.returncode == 2 and r.stderr.startswith("usage: obsloc-compare "), r.stderr
+    assert "obsloc-compare: error: unrecognized arguments: --bogus" in r.stderr
+    # python -m obsloc_analysis plot: the same parser.
+    r = _run([sys.executable, "-m", "obsloc_analysis", "plot", "--bogus"], env=_env())
+    assert r.returncode == 2 and r.stderr.startswith("usage: obsloc-plot "), r.stderr
 
 
 def test_campaign_with_a_damaged_log(data, tmp_path, capsys):

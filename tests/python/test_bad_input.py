@@ -377,3 +377,93 @@ cp -a '{out}' '{resumed}'
     assert int((tmp_path / "rc2").read_text()) == 0, err2
     assert f"{6 - len(done)} trials run, {len(done)} already done" in err2
     assert summary_rows(resumed) == summary_rows(reference)
+
+
+def test_export_csv_and_obsloc_plot_on_a_full_disk_name_the_path_and_leave_no_half_file(
+        sim_log, tmp_path):
+    """Issue 20, item 5: export-csv leaves no .part, obsloc-plot no 0-byte or half PNG (each
+    file is written under a temporary name and renamed), and both exit 1 naming the path."""
+    why = _can_mount_tmpfs(tmp_path)
+    if why:
+        pytest.skip(why)
+    import sys
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    plot_cmd = f"'{pathlib.Path(sys.executable).with_name('obsloc-plot')}'"
+    script = f"""
+set -u
+mount -t tmpfs -o size=16k tmpfs '{mnt}' || exit 99
+'{OBSLOC}' export-csv '{sim_log}' --out '{mnt}/f.csv' 2> '{tmp_path}/err1'; echo $? > '{tmp_path}/rc1'
+ls -a '{mnt}' > '{tmp_path}/ls1'
+mount -o remount,size=160k tmpfs '{mnt}' || exit 98
+{plot_cmd} '{sim_log}' --out '{mnt}/figs' --format png --jobs 1 2> '{tmp_path}/err2'; echo $? > '{tmp_path}/rc2'
+cp -a '{mnt}/figs' '{tmp_path}/figs'
+"""
+    env = dict(os.environ, OBSLOC_BUILD_DIR=str(BUILD), MPLBACKEND="Agg")
+    p = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True,
+                       timeout=300, env=env)
+    assert p.returncode == 0, p.stderr
+    err1 = (tmp_path / "err1").read_text()
+    assert int((tmp_path / "rc1").read_text()) == 1, err1
+    assert err1.strip().splitlines()[-1] == (f"obsloc: error: {mnt}/f.csv: writing failed: No "
+                                             "space left on device; nothing written"), err1
+    assert (tmp_path / "ls1").read_text().split() == [".", ".."]  # no f.csv, no f.csv.part
+    err2 = (tmp_path / "err2").read_text()
+    assert int((tmp_path / "rc2").read_text()) == 1, err2
+    last = err2.strip().splitlines()[-1]
+    assert last.startswith(f"obsloc-plot: error: {mnt}/figs/") and last.endswith(
+        ".png: No space left on device"), err2
+    # Every figure left is whole and is the figure a disk with room gets; none half written.
+    left = sorted((tmp_path / "figs").iterdir())
+    assert left and all(f.suffix == ".png" for f in left), left
+    good = tmp_path / "good"
+    assert plot.plot(logs.load(sim_log), good, formats=("png",)).written
+    for f in left:
+        assert f.read_bytes() == (good / f.name).read_bytes(), f
+    failed = last.split(f"{mnt}/figs/")[1].split(":")[0]
+    assert not (tmp_path / "figs" / failed).exists()
+
+
+def test_two_campaigns_into_one_out_the_second_is_refused_at_once_naming_the_holder(
+        tmp_path, short_config):
+    """Issue 20, item 6: an advisory lock on DIR (DIR/campaign.lock, the holder's PID) taken
+    before anything is written; the second run exits 1 at once; the lock dies with its
+    process, so resuming after a SIGKILL or a normal end still works."""
+    import signal
+    import time
+    cfg = tmp_path / "long.yaml"
+    cfg.write_text("trial:\n  duration: 12.0\n")
+    out = tmp_path / "c"
+    args = ["campaign", "--out", out, "--trials", "3", "--jobs", "1", "--config", cfg]
+    first = subprocess.Popen([str(OBSLOC), *map(str, args)], stderr=subprocess.DEVNULL)
+    lock = out / "campaign.lock"
+    deadline = time.time() + 30
+    while time.time() < deadline and not (lock.exists() and lock.read_text().strip()):
+        time.sleep(0.01)
+    assert lock.read_text() == f"{first.pid}\n"
+    try:
+        t0 = time.monotonic()
+        p = run(*args, check=False)
+        took = time.monotonic() - t0
+        still_running = first.poll() is None
+        assert p.returncode == 1, p.stderr
+        assert p.stderr == (f"obsloc: error: {out}: another obsloc run (PID {first.pid}) is writing "
+                            f"into this directory (it holds {lock}); wait for it to end or use "
+                            "another --out\n")
+        assert took < 5 and still_running, (took, "the first run ended before the second started")
+        # merge into it is refused the same way
+        m = run("merge", out, out, check=False)
+        assert m.returncode == 1 and f"(PID {first.pid})" in m.stderr, m.stderr
+        # once a trial is whole, kill the first run
+        while time.time() < deadline and not list((out / "results").rglob("*.json")):
+            time.sleep(0.01)
+    finally:
+        first.send_signal(signal.SIGKILL)
+        first.wait()
+    done = len(list((out / "results").rglob("*.json")))
+    assert 1 <= done < 6, "the kill came too late to test anything"
+    r = run(*args)
+    assert f"{6 - done} trials run, {done} already done" in r.stderr, r.stderr
+    assert lock.read_text() != f"{first.pid}\n"  # the rerun held it
+    r = run(*args)  # and after a normal end
+    assert "0 trials run, 6 already done" in r.stderr, r.stderr

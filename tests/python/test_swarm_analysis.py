@@ -269,11 +269,11 @@ def _damaged(src: Path, dst: Path, kind: str):
 
 @pytest.mark.parametrize("kind,what", [("cut", "truncated swarm log"),
                                        ("payload", "does not decode as swarm_estimate_t")])
-def test_damaged_swarm_log_exits_2_naming_the_file(data, tmp_path, capsys, kind, what):
+def test_damaged_swarm_log_exits_1_naming_the_file(data, tmp_path, capsys, kind, what):
     bad = tmp_path / f"{kind}.lcmlog"
     ev = _damaged(data["one"], bad, kind)
     rc, _, err = _cli(capsys, bad, "--format", "png")
-    assert rc == 2, err
+    assert rc == 1, err  # a data error (issue 20, item 7: as obsloc's; 2 for usage errors)
     assert len(err.splitlines()) == 1 and err.startswith("obsloc-plot: error: ")
     assert str(bad) in err and what in err and f"byte {ev.offset}" in err, err
     assert not (tmp_path / f"{kind}-figures").exists()
@@ -306,5 +306,5 @@ def test_swarm_usage_errors(data, tmp_path, capsys):
     _run("sim", "--controller", "random", "--seed", 2, "--duration", 1, "--log",
          mixed / "pair.lcmlog")
     rc, _, err = _cli(capsys, mixed)
-    assert rc == 2 and "two-robot" in err and "swarm" in err and str(mixed) in err
+    assert rc == 1 and "two-robot" in err and "swarm" in err and str(mixed) in err
     assert not (mixed / "figures").exists()

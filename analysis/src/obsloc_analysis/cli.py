@@ -2,16 +2,17 @@
 ``obsloc-compare --a DIR... --b DIR...`` (compare.py), the console scripts of
 analysis/pyproject.toml; also ``python -m obsloc_analysis plot|compare ...``.
 
-Exit status: 0 when the figures and the report were written (figures the input cannot
-support are skipped with a one-line message on stderr); 1 when some logs of a directory
-were unreadable or a figure failed (the rest is still plotted); 2 for an unusable input
-(an unreadable log, a directory without logs, a missing --trial), with a message naming
-the file.
+Exit status (as ``obsloc``'s): 0 when the figures and the report were written (figures the
+input cannot support are skipped with a one-line message on stderr); 1 for data and I/O
+errors: some logs of a directory unreadable or a figure failed (the rest is still plotted),
+an unusable input (an unreadable log, a directory without logs, a directory mixing two-robot
+and swarm logs), a figure or report that cannot be written (a full disk: the message names
+the file, and no half file is left under its name); 2 for usage errors (an unknown option or
+figure name, a --trial K the input does not hold).
 
 A swarm input (sim.robots > 2: a swarm log, a swarm campaign directory or a directory of
 swarm logs, told apart by their channels) gets the swarm figures and report
-(swarm_plot.py); a swarm log is read whole or refused (exit 2). A directory mixing
-two-robot and swarm logs is refused (exit 2).
+(swarm_plot.py); a swarm log is read whole or refused (exit 1).
 """
 
 from __future__ import annotations
@@ -36,16 +37,13 @@ def _showwarning(message, category, filename, lineno, file=None, line=None):
     _say(f"warning: {text}")
 
 
-def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m obsloc_analysis",
-                                description="Figures and report of obsloc runs.")
-    sub = p.add_subparsers(dest="command", required=True)
-    pl = sub.add_parser(
-        "plot", prog=PROG, help="plot a campaign directory, a sim log or a live recording",
-        description="Plots whatever the input holds: a campaign directory (DIR/logs/...), "
-                    "a single .lcmlog from 'obsloc sim --log', a log recorded by lcm-logger, "
-                    "or a directory of logs. Writes PNG + PDF figures, report.md and "
-                    "report.json.")
+def plot_parser(p: Optional[argparse.ArgumentParser] = None) -> argparse.ArgumentParser:
+    """obsloc-plot's options (on `p`, a subparser, or a parser of its own)."""
+    pl = p or argparse.ArgumentParser(prog=PROG)
+    pl.description = ("Plots whatever the input holds: a campaign directory (DIR/logs/...), "
+                      "a single .lcmlog from 'obsloc sim --log', a log recorded by lcm-logger, "
+                      "or a directory of logs. Writes PNG + PDF figures, report.md and "
+                      "report.json.")
     pl.add_argument("input", metavar="DIR|LOG", type=Path)
     pl.add_argument("--out", type=Path, default=None,
                     help="figure directory (default: DIR/figures, or LOGSTEM-figures/ "
@@ -59,14 +57,18 @@ def parser() -> argparse.ArgumentParser:
                          "'states' = every states_*); default: all")
     pl.add_argument("--jobs", type=int, default=None,
                     help="processes reading logs (default: one per core)")
-    cp = sub.add_parser(
-        "compare", prog=COMPARE_PROG, help="paired comparison of two set-ups' campaigns",
-        description="Compares set-up B with set-up A trial by trial on campaigns run with the "
-                    "same campaign seeds and trial counts (obsloc campaign --seed S, one "
-                    "directory per seed and set-up): convergence counts with McNemar's "
-                    "exact test, convergence time and RMSE with paired-bootstrap 95 %% "
-                    "intervals. Prints a markdown table. Exit 2 for inputs that cannot be "
-                    "paired or read, with the file and line.")
+    return pl
+
+
+def compare_parser(cp: Optional[argparse.ArgumentParser] = None) -> argparse.ArgumentParser:
+    """obsloc-compare's options (on `cp`, a subparser, or a parser of its own)."""
+    cp = cp or argparse.ArgumentParser(prog=COMPARE_PROG)
+    cp.description = ("Compares set-up B with set-up A trial by trial on campaigns run with the "
+                      "same campaign seeds and trial counts (obsloc campaign --seed S, one "
+                      "directory per seed and set-up): convergence counts with McNemar's "
+                      "exact test, convergence time and RMSE with paired-bootstrap 95 %% "
+                      "intervals. Prints a markdown table. Exit 2 for inputs that cannot be "
+                      "paired or read, with the file and line.")
     cp.add_argument("--a", nargs="+", type=Path, required=True, metavar="DIR",
                     help="set-up A's campaign directories")
     cp.add_argument("--b", nargs="+", type=Path, required=True, metavar="DIR",
@@ -82,6 +84,18 @@ def parser() -> argparse.ArgumentParser:
     cp.add_argument("--seed", type=int, default=1, help="bootstrap seed (default: 1)")
     cp.add_argument("--json", type=Path, default=None, metavar="FILE",
                     help="also write the figures as JSON here")
+    return cp
+
+
+def parser() -> argparse.ArgumentParser:
+    """``python -m obsloc_analysis plot|compare``: the two commands' parsers under one."""
+    p = argparse.ArgumentParser(prog="python -m obsloc_analysis",
+                                description="Figures and report of obsloc runs.")
+    sub = p.add_subparsers(dest="command", required=True)
+    plot_parser(sub.add_parser(
+        "plot", prog=PROG, help="plot a campaign directory, a sim log or a live recording"))
+    compare_parser(sub.add_parser(
+        "compare", prog=COMPARE_PROG, help="paired comparison of two set-ups' campaigns"))
     return p
 
 
@@ -96,7 +110,15 @@ def compare_main(argv: Optional[List[str]] = None) -> int:
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    args = parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # A command's own parser reads its options: its usage and errors name obsloc-plot /
+    # obsloc-compare (the combined parser would answer an unknown option with its own usage).
+    commands = {"plot": plot_parser, "compare": compare_parser}
+    if argv and argv[0] in commands:
+        args = commands[argv[0]]().parse_args(argv[1:])
+        args.command = argv[0]
+    else:
+        args = parser().parse_args(argv)
     if args.command == "compare":
         return _compare(args)
     from . import logs  # after argparse: --help needs no matplotlib
@@ -117,14 +139,14 @@ def _plot(args) -> int:
         _say(f"error: {args.input}: holds both two-robot logs ({len(pair_files)}, e.g. "
              f"{pair_files[0].name}) and swarm logs ({len(swarm_files)}, e.g. "
              f"{swarm_files[0].name}); plot them from separate directories")
-        return 2
+        return 1
     if kind == "swarm":
         return _plot_swarm(args, formats)
     try:
         ds = logs.load(args.input, jobs=args.jobs)
     except logs.LogError as e:
         _say(f"error: {e}")
-        return 2
+        return 1
     try:
         only = args.only.split(",") if args.only else None
         unknown = [n for n in (only or []) if n.strip() and n.strip().removesuffix(".png")
@@ -137,8 +159,7 @@ def _plot(args) -> int:
         _say(f"error: {e}")
         return 2
     except OSError as e:
-        _say(f"error: {e.filename or ''}: {e.strerror or e}")
-        return 2
+        return _write_error(e, args)
     for s in res.skipped:
         _say(s)
     for s in res.failed:
@@ -164,6 +185,14 @@ def _plot(args) -> int:
     return 1 if (ds.unreadable or res.failed) else 0
 
 
+def _write_error(e: OSError, args) -> int:
+    """A figure or report that cannot be written (a full disk, no permission): exit 1 naming
+    the file (or, when the system names none, the figure directory)."""
+    where = e.filename or args.out or args.input
+    _say(f"error: {where}: {e.strerror or e}")
+    return 1
+
+
 def _plot_swarm(args, formats) -> int:
     """obsloc-plot for a swarm log, campaign or directory of swarm logs (swarm_plot.py)."""
     from . import logs, plot, swarm_logs, swarm_plot
@@ -173,7 +202,7 @@ def _plot_swarm(args, formats) -> int:
         ds = swarm_logs.load_swarm(args.input, jobs=args.jobs)
     except logs.LogError as e:
         _say(f"error: {e}")
-        return 2
+        return 1
     unknown = swarm_plot.unknown(ds, only or [])
     if unknown:
         _say(f"error: unknown figure(s) {', '.join(unknown)} for this swarm input; known: "
@@ -186,8 +215,7 @@ def _plot_swarm(args, formats) -> int:
         _say(f"error: {e}")
         return 2
     except OSError as e:
-        _say(f"error: {e.filename or ''}: {e.strerror or e}")
-        return 2
+        return _write_error(e, args)
     for s in res.skipped:
         _say(s)
     for s in res.failed:

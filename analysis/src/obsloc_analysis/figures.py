@@ -9,8 +9,10 @@ carry a ``gid``: 'estimate', 'truth', 'band', 'reference', 'trial', 'threshold',
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 import warnings
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import matplotlib
 
@@ -73,12 +75,41 @@ def styled(fn):
     return wrapper
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def write_atomically(path, write: Callable[[Any], None], binary: bool = True) -> None:
+    """Writes a file whole or not at all: ``write(f)`` fills a temporary file in the same
+    directory, renamed to ``path`` once closed. On any failure (a full disk) the temporary
+    file is removed and the OSError names ``path`` (a failed write names no file itself)."""
+    path = os.fspath(path)
+    d, name = os.path.split(path)
+    fd, tmp = tempfile.mkstemp(dir=d or ".", prefix=f".{name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8"})) as f:
+            write(f)
+        os.chmod(tmp, 0o666 & ~_umask())  # as open() would have made it
+        os.replace(tmp, path)
+    except BaseException as e:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if isinstance(e, OSError) and e.filename is None:
+            raise OSError(e.errno, e.strerror or str(e), path) from e
+        raise
+
+
 def save(fig: Figure, stem_path, formats: Sequence[str] = ("png", "pdf")) -> List[str]:
+    """Writes the figure in each format; each file whole or not at all (write_atomically)."""
     out = []
     with matplotlib.rc_context(STYLE):
         for fmt in formats:
             p = f"{stem_path}.{fmt}"
-            fig.savefig(p, format=fmt)
+            write_atomically(p, lambda f, fmt=fmt: fig.savefig(f, format=fmt))
             out.append(p)
     return out
 

@@ -302,7 +302,10 @@ def markdown(rep: Dict[str, Any]) -> str:
     L.append(f"- thresholds: position {P['position_threshold']:g} m, yaw "
              f"{P['yaw_threshold']:g} rad; post-convergence window: last "
              f"{P['last_window']:g} s")
-    L.append(f"- example trial (figs. 2, 3, 8): {rep['example_trial']}")
+    if rep["kind"] == "log":  # one run: no example to pick, no trial index (-1) to name
+        L.append("- one run (figs. 2, 3, 8 show it)")
+    else:
+        L.append(f"- example trial (figs. 2, 3, 8): {rep['example_trial']}")
     L.append("- every number below is recomputed from the LCM logs\n")
 
     H = rep["paper_headline"]
@@ -344,8 +347,12 @@ def markdown(rep: Dict[str, Any]) -> str:
         L.append(f"- trials: {A['trials']} with ground truth ({s['trials_in_input']} in the input); "
                  f"converged on all axes: {A['converged_all_axes']}")
         nc = s["not_converged_trials"]
-        L.append(f"- trials not converged (some axis never below its threshold at the end): "
-                 f"{ranges(nc) if nc else 'none'}")
+        if rep["kind"] == "log":
+            L.append(f"- converged (every axis below its threshold at the end): "
+                     f"{'no' if nc else 'yes'}")
+        else:
+            L.append(f"- trials not converged (some axis never below its threshold at the end): "
+                     f"{ranges(nc) if nc else 'none'}")
         L.append("")
         L.append("| axis | mean t_conv | median | max | never converged | RMSE last window (pooled) |")
         L.append("|---|---|---|---|---|---|")
@@ -424,6 +431,7 @@ def markdown(rep: Dict[str, Any]) -> str:
 def write(rep: Dict[str, Any], out: Path) -> List[str]:
     out = Path(out)
     pj, pm = out / "report.json", out / "report.md"
-    pj.write_text(json.dumps(rep, indent=2) + "\n")
-    pm.write_text(markdown(rep))
+    from .figures import write_atomically  # whole or not at all (a full disk)
+    write_atomically(pj, lambda f: f.write(json.dumps(rep, indent=2) + "\n"), binary=False)
+    write_atomically(pm, lambda f: f.write(markdown(rep)), binary=False)
     return [str(pj), str(pm)]

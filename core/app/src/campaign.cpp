@@ -1,6 +1,10 @@
 // Campaign orchestration: the trial list, workers, resume, shards, summaries.
 #include "obsloc/app/campaign.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
@@ -12,6 +16,7 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -31,6 +36,7 @@ using ojson = nlohmann::ordered_json;
 namespace {
 
 constexpr const char* kSetupFile = "campaign-setup.json";
+constexpr const char* kLockFile = "campaign.lock";
 
 std::string trial_name(int k) { return fmt::format("trial-{:03d}", k); }
 
@@ -234,6 +240,53 @@ ojson aggregate(const std::vector<const ojson*>& results) {
   return agg;
 }
 
+// The advisory lock of a campaign directory: flock(2) on DIR/campaign.lock, which holds the
+// holder's PID. Taken before anything is written into DIR and held until the run ends; the
+// kernel drops it with the process (an exit, a crash, SIGKILL), so a rerun after any of them
+// finds it free. The file itself stays (removing it would let a third run lock a new file
+// while a second still holds the old one).
+class DirectoryLock {
+ public:
+  explicit DirectoryLock(const fs::path& dir) {
+    const fs::path path = dir / kLockFile;
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) {
+      throw std::runtime_error(fmt::format("{}: cannot open the campaign's lock file: {}",
+                                           path.string(), std::strerror(errno)));
+    }
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int err = errno;
+      if (err != EWOULDBLOCK) {
+        ::close(fd_);
+        throw std::runtime_error(fmt::format("{}: cannot lock: {}", path.string(), std::strerror(err)));
+      }
+      char buf[32] = {};
+      const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
+      ::close(fd_);
+      std::string pid(buf, n > 0 ? static_cast<std::size_t>(n) : 0);
+      pid.erase(pid.find_last_not_of(" \n") + 1);
+      throw std::runtime_error(fmt::format(
+          "{}: another obsloc run ({}) is writing into this directory (it holds {}); wait for "
+          "it to end or use another --out",
+          dir.string(), pid.empty() ? "PID not written yet" : "PID " + pid, path.string()));
+    }
+    const std::string pid = std::to_string(::getpid()) + "\n";
+    if (::ftruncate(fd_, 0) != 0 ||
+        ::pwrite(fd_, pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
+      const int err = errno;
+      ::close(fd_);
+      throw std::runtime_error(fmt::format("{}: writing the campaign's lock file failed: {}",
+                                           path.string(), std::strerror(err)));
+    }
+  }
+  ~DirectoryLock() { ::close(fd_); }  // unlocks
+  DirectoryLock(const DirectoryLock&) = delete;
+  DirectoryLock& operator=(const DirectoryLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
 void prepare_directory(const fs::path& dir, const ojson& setup, bool force) {
   const fs::path setup_path = dir / kSetupFile;
   if (fs::exists(setup_path)) {
@@ -267,6 +320,8 @@ CampaignOutcome run_campaign(const LoadedConfig& config, const CampaignSpec& spe
         fmt::format("--shard {}/{}: K must be in 1..N", spec.shard_index, spec.shard_count));
   }
   const fs::path dir(spec.out_dir);
+  fs::create_directories(dir);
+  const DirectoryLock lock(dir);  // before anything else is written into DIR
   prepare_directory(dir, setup_json(config, spec), spec.force);
 
   std::vector<Job> jobs;
@@ -397,6 +452,7 @@ void merge_campaigns(const std::string& out_dir, const std::vector<std::string>&
   const fs::path out(out_dir);
   ojson setup;
   double wall = 0.0;
+  std::optional<DirectoryLock> lock;  // as a campaign's run: no two writers into `out`
   for (const auto& s : shard_dirs) {
     const fs::path shard(s);
     if (!fs::exists(shard / kSetupFile)) {
@@ -405,6 +461,8 @@ void merge_campaigns(const std::string& out_dir, const std::vector<std::string>&
     const ojson this_setup = read_json(shard / kSetupFile);
     if (setup.is_null()) {
       setup = this_setup;
+      fs::create_directories(out);
+      lock.emplace(out);
       prepare_directory(out, setup, false);
     } else {
       const std::string diff = setup_difference(setup, this_setup);

@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "csv_cells.hpp"
+#include "obsloc/io/atomic_file.hpp"
 #include "stray_times.hpp"
 #include "obsloc/io/event_log.hpp"
 #include "lcm_messages.hpp"
@@ -475,17 +476,7 @@ void write_flight_csv(const FlightLog& log, std::ostream& out) {
 }
 
 void write_flight_csv(const FlightLog& log, const std::string& path) {
-  const std::string part = path + ".part";
-  {
-    std::ofstream out(part);
-    if (!out) throw FlightLogError(fmt::format("{}: cannot open for writing", path));
-    write_flight_csv(log, out);
-    out.flush();
-    if (!out) throw FlightLogError(fmt::format("{}: write failed (disk full?)", path));
-  }
-  if (std::rename(part.c_str(), path.c_str()) != 0) {
-    throw FlightLogError(fmt::format("{}: cannot move the finished file into place", path));
-  }
+  write_file_atomically(path, [&](std::ostream& out) { write_flight_csv(log, out); });
 }
 
 }  // namespace obsloc

@@ -16,6 +16,7 @@
 #include <fmt/format.h>
 
 #include "csv_cells.hpp"
+#include "obsloc/io/atomic_file.hpp"
 #include "obsloc/model/swarm.hpp"
 #include "obsloc/sim/simulator.hpp"
 
@@ -465,23 +466,8 @@ void write_swarm_flight_csv(const SwarmFlightLog& log, std::ostream& out) {
 }
 
 void write_swarm_flight_csv(const SwarmFlightLog& log, const std::string& path) {
-  const std::string part = path + ".part";
-  {
-    std::ofstream out(part);
-    if (!out) throw FlightLogError(fmt::format("{}: cannot open for writing", path));
-    try {
-      write_swarm_flight_csv(log, out);
-    } catch (const FlightLogError&) {
-      out.close();
-      std::remove(part.c_str());  // a log the format cannot hold leaves no file behind
-      throw;
-    }
-    out.flush();
-    if (!out) throw FlightLogError(fmt::format("{}: write failed (disk full?)", path));
-  }
-  if (std::rename(part.c_str(), path.c_str()) != 0) {
-    throw FlightLogError(fmt::format("{}: cannot move the finished file into place", path));
-  }
+  // A log the format cannot hold throws from the writer: no file is left behind either.
+  write_file_atomically(path, [&](std::ostream& out) { write_swarm_flight_csv(log, out); });
 }
 
 }  // namespace obsloc

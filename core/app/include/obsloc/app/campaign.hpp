@@ -43,13 +43,17 @@ struct CampaignOutcome {
   int skipped = 0;
 };
 
-// Runs (or resumes) the campaign into spec.out_dir. Throws std::runtime_error when DIR
-// was made with another configuration (unless force) or on I/O failure; every trial that
-// finished before a failure stays on disk.
+// Runs (or resumes) the campaign into spec.out_dir. First takes DIR's advisory lock
+// (flock on DIR/campaign.lock, holding the PID; the kernel drops it with the process): a
+// second run into DIR meanwhile throws std::runtime_error at once, naming the holder's PID,
+// before writing anything. Throws std::runtime_error when DIR was made with another
+// configuration (unless force) or on I/O failure; every trial that finished before a failure
+// stays on disk.
 CampaignOutcome run_campaign(const LoadedConfig& config, const CampaignSpec& spec,
                              const std::function<void(const CampaignProgress&)>& progress);
 
-// Joins shard directories into out_dir; refuses shards of different set-ups.
+// Joins shard directories into out_dir (holding its lock, as run_campaign does); refuses
+// shards of different set-ups.
 void merge_campaigns(const std::string& out_dir, const std::vector<std::string>& shard_dirs);
 
 // Rewrites summary.csv and campaign.json of a campaign directory from its trial results.

@@ -114,7 +114,9 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
 FlightLog read_flight_log(const std::string& path, const CsvReadOptions& options = {});
 
 // Writes samples as a flight CSV with shortest round-trip numbers (a re-read gives the very
-// same doubles and utimes). Truth columns are written when any sample has poses.
+// same doubles and utimes). Truth columns are written when any sample has poses. To a path:
+// whole or not at all (atomic_file.hpp): on a failure (a full disk) nothing stays under
+// either name and the std::runtime_error names PATH and the system's reason.
 void write_flight_csv(const FlightLog& log, std::ostream& out);
 void write_flight_csv(const FlightLog& log, const std::string& path);
 
