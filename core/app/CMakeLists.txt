@@ -9,6 +9,8 @@ add_library(obsloc_app STATIC
   src/failsafe_timer.cpp
   src/live_node_parts.cpp
   src/live_nodes.cpp
+  src/plausibility.cpp
+  src/recording_metrics.cpp
   src/replay.cpp
   src/run_meta.cpp
   src/swarm_live_nodes.cpp

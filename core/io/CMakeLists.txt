@@ -9,6 +9,7 @@ add_library(obsloc_io STATIC
   src/atomic_file.cpp
   src/config.cpp
   src/csv_cells.cpp
+  src/estimates_csv.cpp
   src/event_log.cpp
   src/flight_log.cpp
   src/lcm_bus.cpp

@@ -5,7 +5,10 @@
 
 #include "live_commands.hpp"
 #include "live_util.hpp"
+#include "obsloc/io/atomic_file.hpp"
+#include "obsloc/io/estimates_csv.hpp"
 #include "obsloc/io/flight_log.hpp"
+#include "obsloc/app/plausibility.hpp"
 #include "obsloc/app/replay.hpp"
 #include "obsloc/app/swarm_replay.hpp"
 #include "obsloc/io/swarm_flight_csv.hpp"
@@ -15,10 +18,16 @@
 namespace obsloc::tools {
 namespace {
 
+// Via PATH.tmp, renamed into place: a failed or killed replay leaves no half file.
 void write_json_file(const std::filesystem::path& path, const nlohmann::ordered_json& j) {
-  std::ofstream out(path);
-  out << j.dump(2) << "\n";
-  if (!out) throw std::runtime_error(fmt::format("{}: write failed", path.string()));
+  write_file_atomically(path.string(), j.dump(2) + "\n");
+}
+
+// The plausibility warnings (docs/replay.md), each printed once and counted in replay.json.
+void report_plausibility(const PlausibilityInput& in, double range_std, nlohmann::ordered_json& report) {
+  const auto warnings = check_plausibility(in, range_std);
+  for (const auto& w : warnings) log_line("obsloc replay: warning: " + w.message);
+  report["plausibility"] = to_json(warnings);
 }
 
 long sum(const std::map<std::string, long>& m) {
@@ -74,8 +83,13 @@ int run_swarm_replay_cmd(const ReplayCmdOptions& o, const SwarmFlightLog& log, c
   SwarmReplayOutput r = run_swarm_replay(log, cfg, log_path);
   r.report["config"] = config_source;
   r.report["log"] = log_path;
+  report_plausibility(plausibility_input(log), cfg.config.ekf.range_std, r.report);
+  const std::string estimates_path = (dir / "estimates.csv").string();
+  write_estimates_csv(estimates_path, r.rows, true, log.source);
+  r.report["estimates_csv"] = estimates_path;
   if (r.result) {
-    const auto metrics = to_json(*r.result);
+    auto metrics = to_json(*r.result);
+    metrics["recording"] = r.report["recording"];
     write_json_file(dir / "metrics.json", metrics);
     r.report["metrics"] = (dir / "metrics.json").string();
     std::cout << metrics.dump() << "\n";
@@ -125,8 +139,13 @@ int run_replay(const ReplayCmdOptions& o) {
 
   r.report["config"] = config_source;
   r.report["log"] = ro.log_path;
+  report_plausibility(plausibility_input(log), cfg.config.ekf.range_std, r.report);
+  const std::string estimates_path = (dir / "estimates.csv").string();
+  write_estimates_csv(estimates_path, r.rows, false, log.source);
+  r.report["estimates_csv"] = estimates_path;
   if (r.result) {
-    const auto metrics = to_json(*r.result);
+    auto metrics = to_json(*r.result);
+    metrics["recording"] = to_json(r.recording);
     write_json_file(dir / "metrics.json", metrics);
     r.report["metrics"] = (dir / "metrics.json").string();
     std::cout << metrics.dump() << "\n";

@@ -16,6 +16,7 @@ from . import report as R
 from .logs import Dataset, LogContentWarning, TrialLog
 from .metrics import (MetricsParams, params_of, trial_errors, trial_metrics, trial_nees,
                       window_errors)
+from .replay_figures import FIGURES as REPLAY_FIGURES
 
 PAPER_CONTROLLERS = ("random", "nmpc")
 
@@ -81,7 +82,7 @@ class TrialKError(ValueError):
 
 FIGURES = ("states_random", "states_nmpc", "errors_random", "errors_nmpc", "convergence_time",
            "post_convergence_error", "inputs_nmpc", "formation_states", "formation_world",
-           "nees", "observability", "solve_time")
+           "nees", "observability", "solve_time") + REPLAY_FIGURES
 
 
 def plot(ds: Dataset, out_dir: Optional[Path] = None, trial_k: Optional[int] = None,
@@ -89,6 +90,9 @@ def plot(ds: Dataset, out_dir: Optional[Path] = None, trial_k: Optional[int] = N
          only: Optional[Sequence[str]] = None) -> PlotResult:
     """Writes every figure the input supports (or those named in `only`, e.g.
     'states_nmpc', 'states' for all states_*), then report.md/json."""
+    from . import replay_plot  # an `obsloc replay` directory: one long recording's figures
+    if ds.kind != "log" and replay_plot.is_replay_dir(ds.path):
+        return replay_plot.plot(ds.path, out_dir, formats, only)
     out = Path(out_dir) if out_dir is not None else default_out_dir(ds)
     res = PlotResult(out_dir=out)
     wanted = None if not only else {w.strip().removesuffix(".png") for w in only if w.strip()}

@@ -43,6 +43,21 @@ struct SolveSummary {
   }
 };
 
+// estimates.csv's row of a sample (recording_metrics.hpp sets the truth, error and NEES).
+EstimateRow estimate_row(double t, const EstimateRecord& e, const std::optional<double>& range,
+                         const std::optional<TruthSample>& truth) {
+  EstimateRow row;
+  row.t = t;
+  row.utime = e.utime;
+  row.x = e.x;
+  row.P = e.P;
+  row.hypotheses = e.hypotheses;
+  row.range = range;
+  row.update = e.update;
+  if (truth) set_truth(row, truth->relative);
+  return row;
+}
+
 }  // namespace
 
 LoadedConfig replay_config(const FlightLog& log, const std::optional<std::string>& config_path,
@@ -179,6 +194,7 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
     const EstimateRecord est = estimate_record(runner);
     sink.write(est);
     out.estimates.push_back(est);
+    out.rows.push_back(estimate_row(clock.time(s.utime), est, s.range, s.truth));
     flush_recorded(s.utime);
     if (whatif) {
       ControllerInput in;
@@ -199,9 +215,13 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
   sink.finish();
 
   out.result = evaluate_estimates(log, out.estimates, cfg);
+  out.recording = recording_metrics(out.rows, cfg.metrics);
   const double wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  if (out.result) out.result->wall_s = wall_s;
+  if (out.result) {
+    out.result->wall_s = wall_s;
+    out.result->seed = seed;  // replay.lcm's TRIAL_META seed (the recording's, else options.seed)
+  }
 
   auto& rep = out.report;
   rep["source"] = log.source;
@@ -220,6 +240,7 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
   e["range_outages"] = es.range_outages;
   e["longest_range_gap_s"] = es.longest_range_gap_s;
   e["longest_interval_s"] = es.longest_interval_s;
+  e["range_stale_s"] = options.range_stale_s;
   e["final_hypotheses"] = runner.hypotheses();
   // Recorded messages carry their arrival times: a fusion lag cannot be applied to them.
   if (cfg.estimator.fusion_lag > 0.0) e["fusion_lag_s_not_applied"] = cfg.estimator.fusion_lag;
@@ -231,6 +252,11 @@ ReplayOutput run_replay(const FlightLog& log, const LoadedConfig& loaded,
     for (int f = 0; f < 4; ++f)
       if (held_count[r][f] > 0) held_json[std::string(robot[r]) + "." + field[f]] = held_count[r][f];
   rep["held_values"] = held_json;
+  rep["seed"] = {{"value", seed}, {"from", log.meta ? "TRIAL_META" : "--seed (the recording has none)"}};
+  rep["metrics_params"] = {{"position_threshold", cfg.metrics.position_threshold},
+                           {"yaw_threshold", cfg.metrics.yaw_threshold},
+                           {"last_window", cfg.metrics.last_window}};
+  rep["recording"] = to_json(out.recording);
   if (whatif) {
     nlohmann::ordered_json w;
     w["controller"] = whatif->name();

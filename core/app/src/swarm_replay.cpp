@@ -1,6 +1,7 @@
 // The swarm estimator over a recorded swarm flight.
 #include "obsloc/app/swarm_replay.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <map>
 #include <cmath>
@@ -48,13 +49,39 @@ SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig
       height[r] = s.odometry[r]->height;
     }
     if (n > 0) substeps += predict_swarm_interval(*estimator, velocity, s.utime - log.samples[n - 1].utime, dt);
+    const std::size_t first_row = out.rows.size();
+    for (int k = 1; k < M; ++k) {
+      EstimateRow row;
+      row.t = clock.time(s.utime);
+      row.utime = s.utime;
+      row.follower = k;
+      out.rows.push_back(row);
+    }
     for (const RangeRecord& r : s.ranges) {
-      estimator->update(RobotPair{r.from_robot, r.to_robot}, r.range, height);
+      const MeasurementUpdate u = estimator->update(RobotPair{r.from_robot, r.to_robot}, r.range, height);
       ++ranges;
+      const int lo = std::min(r.from_robot, r.to_robot), hi = std::max(r.from_robot, r.to_robot);
+      if (hi < 1 || hi >= M) continue;
+      if (lo == 0) {
+        EstimateRow& row = out.rows[first_row + static_cast<std::size_t>(hi - 1)];
+        row.range = r.range;
+        row.update = u;
+      } else {
+        ++out.rows[first_row + static_cast<std::size_t>(lo - 1)].other_ranges;
+        ++out.rows[first_row + static_cast<std::size_t>(hi - 1)].other_ranges;
+      }
     }
     out.estimates.push_back(swarm_estimate_record(s.utime, *estimator));
     sink.write(out.estimates.back());
-    if (s.truth && static_cast<int>(s.truth->relative.size()) == M - 1) {
+    const bool truth = s.truth && static_cast<int>(s.truth->relative.size()) == M - 1;
+    for (int k = 1; k < M; ++k) {
+      EstimateRow& row = out.rows[first_row + static_cast<std::size_t>(k - 1)];
+      row.x = estimator->state(k);
+      row.P = estimator->covariance(k);
+      row.hypotheses = estimator->hypotheses(k);
+      if (truth) set_truth(row, s.truth->relative[static_cast<std::size_t>(k - 1)]);
+    }
+    if (truth) {
       for (int k = 1; k < M; ++k) {
         tally.estimate(clock.time(s.utime), k, estimator->state(k), estimator->covariance(k),
                        s.truth->relative[static_cast<std::size_t>(k - 1)]);
@@ -63,6 +90,13 @@ SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig
     }
   }
   sink.finish();
+  for (int k = 1; k < M; ++k) {
+    std::vector<EstimateRow> follower;
+    follower.reserve(log.samples.size());
+    for (const EstimateRow& row : out.rows)
+      if (row.follower == k) follower.push_back(row);
+    out.recording.push_back(recording_metrics(follower, cfg.metrics));
+  }
 
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   if (!tally.empty()) {
@@ -90,6 +124,16 @@ SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig
   rep["ground_truth"] = log.has_truth();
   rep["on_step_grid"] = clock.on_grid();
   rep["estimator"] = estimator->name();
+  nlohmann::ordered_json rec = nlohmann::ordered_json::array();
+  for (std::size_t k = 0; k < out.recording.size(); ++k) {
+    nlohmann::ordered_json j = {{"follower", k + 1}};
+    j.update(to_json(out.recording[k]));
+    rec.push_back(j);
+  }
+  rep["metrics_params"] = {{"position_threshold", cfg.metrics.position_threshold},
+                           {"yaw_threshold", cfg.metrics.yaw_threshold},
+                           {"last_window", cfg.metrics.last_window}};
+  rep["recording"] = rec;
   rep["wall_s"] = wall_s;
   return out;
 }

@@ -11,9 +11,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "obsloc/io/config.hpp"
-#include "obsloc/io/flight_log.hpp"
+#include "obsloc/app/recording_metrics.hpp"
 #include "obsloc/app/trial.hpp"
+#include "obsloc/io/config.hpp"
+#include "obsloc/io/estimates_csv.hpp"
+#include "obsloc/io/flight_log.hpp"
 #include "obsloc/io/records.hpp"
 
 namespace obsloc {
@@ -27,7 +29,11 @@ struct ReplayOptions {
 
 struct ReplayOutput {
   std::vector<EstimateRecord> estimates;       // one per sample, in time order
-  std::optional<TrialResult> result;           // when the recording has ground truth
+  std::vector<EstimateRow> rows;               // the same with range, truth, error, NEES: estimates.csv
+  RecordingMetrics recording;                  // the long-recording figures of `rows`
+  // When the recording has ground truth; its seed is the replay's (TRIAL_META's if the
+  // recording has one, else options.seed), as replay.lcm's TRIAL_META says.
+  std::optional<TrialResult> result;
   nlohmann::ordered_json report;               // input, estimator and what-if statistics
 };
 

@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "obsloc/app/recording_metrics.hpp"
 #include "obsloc/app/swarm_trial.hpp"
 #include "obsloc/io/config.hpp"
 #include "obsloc/io/swarm_flight_log.hpp"
@@ -17,6 +18,10 @@ namespace obsloc {
 
 struct SwarmReplayOutput {
   std::vector<SwarmEstimateRecord> estimates;  // one per sample
+  // estimates.csv: per sample one row per follower (1..M-1); a row's range is the 0-k range
+  // at that sample, other_ranges the ranges k-l fused there.
+  std::vector<EstimateRow> rows;
+  std::vector<RecordingMetrics> recording;     // per follower 1..M-1 (index k - 1)
   std::optional<SwarmTrialResult> result;      // when the recording has ground truth
   nlohmann::ordered_json report;
 };
