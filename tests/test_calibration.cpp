@@ -15,6 +15,7 @@
 #include "obsloc/estimation/ekf_bank.hpp"
 #include "obsloc/estimation/range_measurement.hpp"
 #include "obsloc/estimation/sensor_calibration.hpp"
+#include "obsloc/estimation/swarm_estimator.hpp"
 #include "obsloc/io/config.hpp"
 #include "obsloc/model/angles.hpp"
 #include "obsloc/model/calibration_model.hpp"
@@ -282,6 +283,23 @@ TEST(Calibration, AKnownCalibrationUndoesTheFaultModel) {
       EXPECT_EQ(identity.corrected_range(ma.range), ma.range);
     }
   }
+}
+
+// The swarm's estimators do not calibrate: asked to, they refuse instead of ignoring it.
+TEST(Calibration, TheSwarmRefusesACalibrationItWouldIgnore) {
+  for (const char* yaml : {"ekf:\n  calibration_states: true\n", "calibration:\n  range_offset: 0.65\n"}) {
+    const Config c = config_of(yaml);
+    for (const char* kind : {"joint", "star"}) {
+      try {
+        make_swarm_estimator(kind, 4, c.estimator, c.ekf);
+        ADD_FAILURE() << kind << " accepted " << yaml;
+      } catch (const std::invalid_argument& e) {
+        EXPECT_THAT(e.what(), HasSubstr("the pair's only"));
+      }
+    }
+  }
+  const Config plain = load_config(std::nullopt).config;
+  EXPECT_NE(make_swarm_estimator("joint", 4, plain.estimator, plain.ekf), nullptr);
 }
 
 TEST(Calibration, ConfigErrorsNameTheKey) {

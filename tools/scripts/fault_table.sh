@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
 # The fault table of docs/faults.md: one campaign per fault config, then a Markdown table of
 # each campaign's convergence and post-convergence accuracy for every controller.
-#   tools/scripts/fault_table.sh [--trials N] [--jobs J] [--out DIR] [--table-only] [CONFIG...]
+#   tools/scripts/fault_table.sh [--trials N] [--jobs J] [--out DIR] [--table-only] [--nees] [CONFIG...]
 # Default configs: configs/faults/*.yaml, in the table's order. Campaigns go to
 # DIR/<config name> (default DIR: runs/faults); a rerun skips finished trials. The baseline
-# row (no fault) is DIR/none. --table-only prints the table from existing campaigns.
+# row (no fault) is DIR/none. --table-only prints the table from existing campaigns. --nees adds
+# the estimator's consistency from the logs (obsloc_analysis, the project venv): the mean NEES
+# over the last 5 s pooled over the trials, and the fraction of all samples inside the 95 %
+# chi-square band of 3 dof.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 cd "$root"
@@ -13,6 +16,7 @@ trials=30
 jobs="$(nproc)"
 out=runs/faults
 table_only=0
+nees=0
 configs=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -20,7 +24,8 @@ while [ $# -gt 0 ]; do
     --jobs) jobs="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
     --table-only) table_only=1; shift ;;
-    -h|--help) sed -n '2,7p' "$0"; exit 0 ;;
+    --nees) nees=1; shift ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
     -*) echo "fault_table: unknown option $1" >&2; exit 2 ;;
     *) configs+=("$1"); shift ;;
   esac
@@ -49,8 +54,31 @@ for c in "${configs[@]}"; do
   "$obsloc" campaign --out "$dir" --trials "$trials" --jobs "$jobs" "${config_args[@]}" >&2
 done
 
-python3 - "${dirs[@]}" <<'PY'
+python="python3"
+[ "$nees" -eq 1 ] && python=.venv/bin/python
+OBSLOC_NEES="$nees" "$python" - "${dirs[@]}" <<'PY'
 import json, math, os, sys
+
+NEES = os.environ.get("OBSLOC_NEES") == "1"
+if NEES:
+    import warnings
+    import numpy as np
+    from obsloc_analysis.logs import read_log
+    from obsloc_analysis.metrics import trial_nees
+    from obsloc_analysis.stats import chi2_ppf
+    LOW, HIGH = chi2_ppf(0.025, 3), chi2_ppf(0.975, 3)
+
+def nees_cells(log_dir, n):
+    last, inside, total = [], 0, 0
+    for k in range(n):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            t, v = trial_nees(read_log(os.path.join(log_dir, f"trial-{k:03d}.lcmlog"),
+                                       decode=("TRIAL_META", "GROUND_TRUTH", "RELATIVE_ESTIMATE")))
+        last.append(v[t > t[-1] - 5.0])
+        inside += int(np.sum((v >= LOW) & (v <= HIGH)))
+        total += len(v)
+    return f" | {np.mean(np.concatenate(last)):.1f} | {100.0 * inside / total:.0f} %"
 
 def row(dir_name, controller, results):
     n = len(results)
@@ -63,14 +91,22 @@ def row(dir_name, controller, results):
     per_trial = sorted(math.hypot(r["rmse_last5"]["x"], r["rmse_last5"]["y"]) for r in results)
     median = (per_trial[(n - 1) // 2] + per_trial[n // 2]) / 2
     t = f"{sum(slowest) / len(slowest):.2f} / {max(slowest):.1f}" if slowest else "-"
-    return f"{len(conv)}/{n} | {t} | {pos:.3f} ({median:.3f}) | {yaw:.3f}"
+    cells = f"{len(conv)}/{n} | {t} | {pos:.3f} ({median:.3f}) | {yaw:.3f}"
+    if NEES:
+        cells += nees_cells(os.path.join(dir_name, "logs", controller), n)
+    return cells
 
 FAULTS = [("none", "none"), ("dropout", "range dropouts"), ("nlos", "NLOS bursts"), ("rate", "range rate"),
           ("range-delay", "range delay"), ("odometry-delay", "odometry delay"),
-          ("velocity-bias", "velocity bias")]
+          ("velocity-bias", "velocity bias"), ("speed-scale", "speed scale"),
+          ("yaw-rate-scale", "yaw-rate scale"), ("range-offset", "range scale 1.048, offset")]
 
-print("| fault | strength (config) | controller | converged (all axes) | slowest-axis t_conv mean / max (s) | position RMSE last 5 s, pooled (median trial) (m) | yaw RMSE last 5 s (rad) |")
-print("|---|---|---|---|---|---|---|")
+header = ("| fault | strength (config) | controller | converged (all axes) | slowest-axis t_conv mean / max (s) "
+          "| position RMSE last 5 s, pooled (median trial) (m) | yaw RMSE last 5 s (rad) |")
+if NEES:
+    header += " NEES mean, last 5 s | NEES inside 95 % band |"
+print(header)
+print("|---" * (header.count("|") - 1) + "|")
 for d in sys.argv[1:]:
     name = os.path.basename(d.rstrip("/"))
     campaign = json.load(open(os.path.join(d, "campaign.json")))

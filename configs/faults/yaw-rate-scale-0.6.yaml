@@ -1,0 +1,4 @@
+# Both robots' gyros report 0.6 times their true yaw rate (the paper's robots hold their heading, r = 0).
+faults:
+  yaw_rate_scale_i: 0.6
+  yaw_rate_scale_j: 0.6
