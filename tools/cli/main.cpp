@@ -1,6 +1,10 @@
 // obsloc: the command-line front end (config, sim, campaign, merge; node, live, replay,
 // export-csv in live_commands.cpp).
+#include <unistd.h>
+
+#include <chrono>
 #include <cstdio>
+#include <functional>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -18,6 +22,30 @@
 #include "swarm_options.hpp"
 
 namespace {
+
+// Progress of a long `obsloc sim` on stderr, like the campaign's: nothing in the first 2 s of
+// wall time (a 40-s trial never prints), then at most every 2 s: on a terminal one line
+// rewritten in place, else a line each time (stdout, --json included, is untouched).
+std::function<void(std::int64_t, std::int64_t)> sim_progress(double dt) {
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  const auto start = std::chrono::steady_clock::now();
+  auto last = start;
+  bool printed = false;
+  return [=](std::int64_t done, std::int64_t steps) mutable {
+    const auto now = std::chrono::steady_clock::now();
+    const double wall = std::chrono::duration<double>(now - start).count();
+    const bool end = done == steps;
+    if (end ? !printed : (wall < 2.0 || std::chrono::duration<double>(now - last).count() < 2.0)) return;
+    last = now;
+    printed = true;
+    const double eta = done > 0 ? wall / static_cast<double>(done) * static_cast<double>(steps - done) : 0.0;
+    std::fprintf(stderr, "%ssim: %.0f of %.0f s simulated (%.0f %%), %.1f s elapsed, ETA %.0f s%s",
+                 tty ? "\r" : "", static_cast<double>(done) * dt, static_cast<double>(steps) * dt,
+                 100.0 * static_cast<double>(done) / static_cast<double>(steps), wall, eta,
+                 tty && !end ? "   " : "\n");
+    std::fflush(stderr);
+  };
+}
 
 int run_swarm_sim(const obsloc::LoadedConfig& cfg, const obsloc::TrialSpec& spec, bool json) {
   const obsloc::SwarmTrialResult r = obsloc::run_swarm_trial(cfg, spec);
@@ -44,6 +72,7 @@ int run_sim(const std::optional<std::string>& config_path, const std::string& sc
   if (duration) overrides.push_back({"trial.duration", fmt::format("{}", *duration), "--duration"});
   obsloc::tools::append_swarm_overrides(swarm, overrides);
   const obsloc::LoadedConfig cfg = obsloc::load_config(config_path, overrides);
+  spec.progress = sim_progress(cfg.config.trial.dt);
   if (cfg.config.sim.robots > 2) return run_swarm_sim(cfg, spec, json);
   const obsloc::TrialResult r = obsloc::run_trial(cfg, spec);
   if (json) {

@@ -73,6 +73,7 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
   in.task = task.active() ? &task : nullptr;
   std::vector<BodyVelocity> planned;
   for (std::int64_t k = 0; k < steps; ++k) {
+    if (spec.progress && k % kProgressSteps == 0 && k > 0) spec.progress(k, steps);
     const std::int64_t utime = step_utime(k, dt);
     if (nmpc) {
       in.step = k;
@@ -102,6 +103,7 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
     }
     record(k + 1);
   }
+  if (spec.progress) spec.progress(steps, steps);
   sink.finish();
 
   tally.fill(r);

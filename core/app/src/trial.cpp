@@ -66,6 +66,7 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec, const T
 
   ControllerStatus status;
   for (std::int64_t k = 0; k < steps; ++k) {
+    if (spec.progress && k % kProgressSteps == 0 && k > 0) spec.progress(k, steps);
     const double t = static_cast<double>(k) * dt;
     const std::int64_t utime = step_utime(k, dt);
     ControllerInput in;
@@ -106,6 +107,7 @@ TrialResult run_trial(const LoadedConfig& loaded, const TrialSpec& spec, const T
     }
     record(k + 1);
   }
+  if (spec.progress) spec.progress(steps, steps);
   sink.finish();
 
   TrialResult result;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -24,7 +25,12 @@ struct TrialSpec {
   std::string lcm_url;                // also publish live ("" for none)
   // The paper's example trial: robot i's yaw set to 0 and robot j's to this (rad).
   std::optional<double> relative_yaw;
+  // Called with (steps done, steps in all) every kProgressSteps steps and at the end, from the
+  // trial's thread (`obsloc sim` prints progress on long runs); empty: not called.
+  std::function<void(std::int64_t done, std::int64_t steps)> progress;
 };
+
+inline constexpr std::int64_t kProgressSteps = 1000;  // 10 s of trial time at the default dt
 
 struct SolveStats {
   double median = 0.0, p99 = 0.0, max = 0.0;  // ms
