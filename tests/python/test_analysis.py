@@ -516,6 +516,64 @@ def test_live_recording_without_meta_and_truth(data, tmp_path, capsys):
     assert all(not _gid(ax, "truth") and _gid(ax, "estimate") for ax in fig.axes)
 
 
+def test_an_estimator_outage_is_a_break_not_a_line_or_a_wedge(data, tmp_path):
+    """Issue 20, item 7: no RELATIVE_ESTIMATE for 2 s (an estimator down) is drawn as a gap in
+    the estimate, its 2-sigma band and the errors, instead of straight lines across it."""
+    import lcm
+    src = data["campaign"] / "logs" / "nmpc" / "trial-001.lcmlog"
+    cut = tmp_path / "outage.lcmlog"
+    t0 = None
+    w = lcm.EventLog(str(cut), "w", overwrite=True)
+    for ev in lcm.EventLog(str(src), "r"):
+        t0 = ev.timestamp if t0 is None else t0
+        if ev.channel == "RELATIVE_ESTIMATE" and 2.0e6 <= ev.timestamp - t0 < 4.0e6:
+            continue
+        w.write_event(ev.timestamp, ev.channel, ev.data)
+    w.close()
+    t = logs.read_log(cut)
+    tt = t.times(t.series["RELATIVE_ESTIMATE"].utime)
+    fig = F.states(t, metrics.MetricsParams())
+    for ax in fig.axes:
+        (line,) = _gid(ax, "estimate")
+        x, y = line.get_xdata(), line.get_ydata()
+        hole = np.flatnonzero(np.isnan(y))
+        assert len(hole) >= 1, "the line bridges the outage"
+        assert any(x[k - 1] < 2.1 and x[k + 1] > 3.9 for k in hole)
+        band = _gid(ax, "band")[0]
+        verts = np.concatenate([p.vertices for p in band.get_paths()])
+        assert not np.any((verts[:, 0] > 2.05) & (verts[:, 0] < 3.95)), "a wedge over the outage"
+    fig = F.errors([t], metrics.MetricsParams(), "nmpc")
+    for ax in fig.axes:
+        (line,) = _gid(ax, "trial")
+        assert np.isnan(line.get_ydata()).any()
+    # Without an outage nothing is broken: the line has as many points as estimates.
+    fig = F.states(logs.read_log(src), metrics.MetricsParams())
+    (line,) = _gid(fig.axes[0], "estimate")
+    assert not np.isnan(line.get_ydata()).any()
+    assert len(tt) < len(line.get_ydata())
+
+
+def test_the_solve_time_figure_draws_windows_and_the_report_explains_no_convergence(
+        campaign, cli_campaign, data):
+    """Issue 20, item 7: the solve time over the trial as per-second median/p99 lines and max
+    dots (not a line through every step's max), and report.md says NO_CONVERGENCE is the
+    expected iteration cap."""
+    trials = campaign.trials["nmpc"]
+    fig = F.solve_time(trials)
+    ax = fig.axes[1]
+    (mx,) = _gid(ax, "solve_max")
+    assert mx.get_linestyle() == "None" and mx.get_marker() == "."
+    steps = sum(len(tr.series["CONTROLLER_STATUS"].solve_ms) for tr in trials)
+    assert len(mx.get_xdata()) < steps / 50
+    (med,) = _gid(ax, "solve_median")
+    allv = np.concatenate([tr.series["CONTROLLER_STATUS"].solve_ms for tr in trials])
+    assert np.min(med.get_ydata()) >= np.min(allv) and np.max(med.get_ydata()) <= np.max(allv)
+    assert cli_campaign.returncode == 0, cli_campaign.stderr
+    text = (data["campaign"] / "figures" / "report.md").read_text()
+    assert "NO_CONVERGENCE" in text  # the default real-time iteration: one iteration a step
+    assert "its iteration cap, nmpc.max_iterations = 1, before its tolerances" in text
+
+
 @pytest.mark.parametrize("content", [b"", b"this is not an LCM log\n", b"\xed\xa1\xda\x01\x00"])
 def test_unreadable_input_exits_nonzero_naming_the_file(tmp_path, content, data, capsys):
     bad = tmp_path / "bad.lcmlog"

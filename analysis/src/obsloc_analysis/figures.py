@@ -114,6 +114,26 @@ def save(fig: Figure, stem_path, formats: Sequence[str] = ("png", "pdf")) -> Lis
     return out
 
 
+def gaps(t: np.ndarray, factor: float = 5.0) -> np.ndarray:
+    """Indices i where a series has no samples between t[i-1] and t[i] (an interval more
+    than `factor` times the median interval, and more than 0.1 s): an estimator or recording
+    outage, drawn as a break, not bridged by a line or a band."""
+    if len(t) < 3:
+        return np.array([], dtype=int)
+    d = np.diff(t)
+    med = float(np.median(d))
+    return np.flatnonzero(d > max(factor * med, 0.1)) + 1
+
+
+def unbridged(t: np.ndarray, *ys: np.ndarray, at: Optional[np.ndarray] = None):
+    """t and ys with NaN inserted at the gaps, so that no line crosses a stretch without rows."""
+    idx = gaps(t) if at is None else at
+    if len(idx) == 0:
+        return (t, *ys)
+    return (np.insert(t.astype(float), idx, np.nan),
+            *(np.insert(y.astype(float), idx, np.nan) for y in ys))
+
+
 def _break_wraps(t: np.ndarray, y: np.ndarray, jump: float = math.pi):
     """Inserts NaN where a wrapped angle jumps by more than `jump`, so lines do not
     draw a vertical stroke across the plot at each wrap."""
@@ -184,9 +204,17 @@ def states(trial: TrialLog, params: MetricsParams) -> Figure:
             jumps = np.flatnonzero(np.abs(np.diff(y)) > math.pi)
             where[jumps] = False
             where[jumps + 1] = False
-        ax.fill_between(t, lo, hi, where=where, color=c, alpha=0.22, linewidth=0,
+        # An estimator outage (no estimates for a while): a break in the line and the band.
+        tb, lob, hib, wb = t, lo, hi, where
+        outage = gaps(t)
+        if len(outage):
+            tb, lob, hib = unbridged(t, lo, hi, at=outage)
+            wb = np.insert(where, outage, False)
+        ax.fill_between(tb, lob, hib, where=wb, color=c, alpha=0.22, linewidth=0,
                         label="estimate ±2σ", gid="band")
-        tt, yy = _break_wraps(t, y) if name == "psi" else (t, y)
+        tt, yy = unbridged(t, y, at=outage)
+        if name == "psi":
+            tt, yy = _break_wraps(tt, yy)
         ax.plot(tt, yy, color=c, label="EKF estimate", gid="estimate")
         if gt is not None:
             tg = trial.times(gt.utime)
@@ -238,7 +266,7 @@ def errors(trials: Sequence[TrialLog], params: MetricsParams, controller: str) -
         m = compute_metrics(te.t, te.err, params)["t_conv"]
         for a, name in enumerate(AXES):
             never[a] += m[a] is None
-            t, y = te.t, te.err[:, a]
+            t, y = unbridged(te.t, te.err[:, a])  # an estimator outage: a break
             if name == "psi":
                 t, y = _break_wraps(t, y)
             axes[a].plot(t, y, color=col, linewidth=0.8, alpha=0.8, gid="trial")
@@ -620,13 +648,24 @@ def solve_time(trials: Sequence[TrialLog], cap_ms: Optional[float] = None) -> Fi
     ax.set_title(f"NMPC solve time: {len(allv)} steps over {len(ss)} "
                  f"trial{'s' * (len(ss) > 1)}{capped}")
     ax2 = axes[1]
-    grid, mat = _align([(tr.times(s.utime), s.solve_ms) for tr, s in ss])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        med, mx = np.nanmedian(mat, axis=0), np.nanmax(mat, axis=0)
-    ax2.plot(grid, mx, color="tab:red", linewidth=0.6, alpha=0.7, label="max over trials",
-             gid="solve_max")
-    ax2.plot(grid, med, color=color("nmpc"), linewidth=1.0, label="median over trials",
+    # Per window of 1 s (every trial's steps in it together): the median and p99 as lines, the
+    # window's max as a dot; a line of the max of every step drew an unreadable block.
+    t_all = np.concatenate([tr.times(s.utime) for tr, s in ss])
+    window = 1.0
+    bins = np.floor(t_all / window).astype(int)
+    keys = np.unique(bins)
+    centers, med, p99, mx = [], [], [], []
+    for b in keys:
+        v = allv[bins == b]
+        centers.append((b + 0.5) * window)
+        med.append(float(np.median(v)))
+        p99.append(float(np.quantile(v, 0.99)))
+        mx.append(float(v.max()))
+    ax2.plot(centers, mx, linestyle="none", marker=".", markersize=3, color="tab:red",
+             label="max per 1-s window", gid="solve_max")
+    ax2.plot(centers, p99, color="tab:orange", linewidth=1.0, label="p99 per 1-s window",
+             gid="solve_p99")
+    ax2.plot(centers, med, color=color("nmpc"), linewidth=1.2, label="median per 1-s window",
              gid="solve_median")
     if cap_ms:
         ax2.axhline(cap_ms, color="gray", linestyle=":", linewidth=1.5, label="cap")

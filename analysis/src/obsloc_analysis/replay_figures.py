@@ -22,28 +22,9 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 from matplotlib.figure import Figure
 
-from .figures import AXIS_TEX, MissingData, _figure, _fig_legend, styled
+from .figures import AXIS_TEX, MissingData, _figure, _fig_legend, gaps, styled, unbridged
 
 FIGURES = ("replay_errors", "replay_nees", "replay_residuals")
-
-
-def gaps(t: np.ndarray, factor: float = 5.0) -> np.ndarray:
-    """Indices i where the recording has no rows between t[i-1] and t[i] (an interval
-    more than `factor` times the median row interval, and more than 0.1 s)."""
-    if len(t) < 3:
-        return np.array([], dtype=int)
-    d = np.diff(t)
-    med = float(np.median(d))
-    return np.flatnonzero(d > max(factor * med, 0.1)) + 1
-
-
-def unbridged(t: np.ndarray, *ys: np.ndarray, at: Optional[np.ndarray] = None):
-    """t and ys with NaN inserted at the gaps, so that no line crosses a stretch without rows."""
-    idx = gaps(t) if at is None else at
-    if len(idx) == 0:
-        return (t, *ys)
-    return (np.insert(t.astype(float), idx, np.nan),
-            *(np.insert(y.astype(float), idx, np.nan) for y in ys))
 
 
 def outages(t: np.ndarray, utime: np.ndarray, has_range: np.ndarray,

@@ -87,6 +87,9 @@ def controller_summary(rows: List[dict], trials: List[TrialLog]) -> Dict[str, An
             terms[k] = terms.get(k, 0) + n
     if terms and any(k for k in terms):
         s["terminations"] = terms
+        cap = trials[0].cfg("nmpc.max_iterations")
+        if isinstance(cap, int):
+            s["max_iterations"] = cap
     return s
 
 
@@ -379,6 +382,13 @@ def markdown(rep: Dict[str, Any]) -> str:
         if s.get("terminations"):
             L.append("Solver terminations: " + ", ".join(
                 f"{k or '(empty)'} {n}" for k, n in sorted(s["terminations"].items())) + ".")
+            if "NO_CONVERGENCE" in s["terminations"]:
+                it = s.get("max_iterations")
+                L.append("(NO_CONVERGENCE is Ceres' name for a solve that stopped at its "
+                         f"iteration cap, nmpc.max_iterations = {it if it is not None else '?'}, "
+                         "before its tolerances: with the default real-time iteration (1) it is "
+                         "the expected end of a step's solve, not a failure; failed solves are "
+                         "the solver failures above.)")
         L.append("")
 
     L.append("## Trials\n")
