@@ -67,15 +67,28 @@ def sparse(path, size, head=b""):
 
 
 def test_a_gigabyte_of_nul_bytes_is_refused_at_once_in_bounded_memory(tmp_path):
-    # No sync word in its first 64 KiB: read as a CSV, whose first line never ends.
-    for name in ("huge.lcmlog", "huge.csv"):
+    # No sync word in its first 64 KiB: named as a CSV, read as one, whose first line never
+    # ends; named as an LCM log, refused as a damaged one (not read as a CSV).
+    f = sparse(tmp_path / "huge.csv", GB)
+    p = obsloc("replay", f)
+    assert p.returncode == 1, p.stderr
+    assert first_line(p) == (
+        f"obsloc: error: {f}:1: line longer than 65536 bytes (a flight CSV row is at most a "
+        "few KB): not a flight CSV row; it starts '" + "\\x00" * 10 + "...'")
+    assert len(p.stderr) < 300
+    for name in ("huge.lcmlog", "huge.lcm", "lcmlog-2026-12-22.00"):
         f = sparse(tmp_path / name, GB)
         p = obsloc("replay", f)
         assert p.returncode == 1, p.stderr
         assert first_line(p) == (
-            f"obsloc: error: {f}:1: line longer than 65536 bytes (a flight CSV row is at most a "
-            "few KB): not a flight CSV row; it starts '" + "\\x00" * 10 + "...'")
-        assert len(p.stderr) < 300
+            f"obsloc: error: {f}: not an LCM event log: no event sync word 0xEDA1DA01 in its "
+            "first 64 KiB (named like one, so not read as a flight CSV)")
+    f = tmp_path / "empty.lcmlog"
+    f.write_bytes(b"")
+    p = obsloc("replay", f)
+    assert p.returncode == 1 and first_line(p) == (
+        f"obsloc: error: {f}: not an LCM event log: the file is empty (named like one, so not "
+        "read as a flight CSV)"), p.stderr
 
 
 def test_a_valid_csv_followed_by_a_gigabyte_of_nul_bytes(sim_csv, tmp_path):
