@@ -7,6 +7,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${OBSLOC_DEFAULT_
 configure_file(src/default_config.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp @ONLY)
 add_library(obsloc_io STATIC
   src/atomic_file.cpp
+  src/column_map.cpp
   src/config.cpp
   src/csv_cells.cpp
   src/estimates_csv.cpp

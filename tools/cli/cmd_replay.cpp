@@ -6,6 +6,8 @@
 #include "live_commands.hpp"
 #include "live_util.hpp"
 #include "obsloc/io/atomic_file.hpp"
+#include "obsloc/io/column_map.hpp"
+#include "obsloc/io/config.hpp"
 #include "obsloc/io/estimates_csv.hpp"
 #include "obsloc/io/flight_log.hpp"
 #include "obsloc/app/plausibility.hpp"
@@ -134,11 +136,24 @@ void refuse_a_damaged_lcm_log_by_name(const std::string& path) {
 
 int run_replay(const ReplayCmdOptions& o) {
   refuse_a_damaged_lcm_log_by_name(o.file);
+  CsvReadOptions csv;
+  csv.skip_invalid = o.skip_invalid;
+  if (!o.columns.empty()) {
+    // A bad map is a configuration error (exit 2), as is a map for an input that takes none.
+    csv.columns = read_column_map(o.columns);
+    if (is_lcm_log(o.file)) {
+      throw ConfigError(fmt::format("--columns {}: {} is an LCM log; a column map is for a CSV "
+                                    "from another logger", o.columns, o.file));
+    }
+    if (is_swarm_flight_csv(o.file)) {
+      throw ConfigError(fmt::format("--columns {}: {} is a swarm CSV; swarm CSVs do not take a "
+                                    "column map yet (the map is for the two-robot format)",
+                                    o.columns, o.file));
+    }
+  }
   if (is_lcm_log(o.file) ? is_swarm_lcm_log(o.file) : is_swarm_flight_csv(o.file)) {
     return run_swarm_replay_cmd(o);
   }
-  CsvReadOptions csv;
-  csv.skip_invalid = o.skip_invalid;
   const FlightLog log = read_flight_log(o.file, csv);
   std::string config_source;
   const LoadedConfig cfg = replay_config(log, o.config, &config_source);
@@ -155,7 +170,12 @@ int run_replay(const ReplayCmdOptions& o) {
 
   r.report["config"] = config_source;
   r.report["log"] = ro.log_path;
-  report_plausibility(plausibility_input(log), cfg.config.ekf.range_std, r.report);
+  FieldNames names;
+  if (csv.columns) {
+    r.report["input"]["column_map"] = csv.columns->to_json();
+    names = [&map = *csv.columns](const std::string& field) { return map.column_name(field); };
+  }
+  report_plausibility(plausibility_input(log, names), cfg.config.ekf.range_std, r.report);
   const std::string estimates_path = (dir / "estimates.csv").string();
   write_estimates_csv(estimates_path, r.rows, false, log.source);
   r.report["estimates_csv"] = estimates_path;

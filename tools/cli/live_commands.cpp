@@ -138,6 +138,10 @@ LiveCommands::LiveCommands(CLI::App& app) {
       ->check(CLI::ExistingFile);
   replay_->add_flag("--skip-invalid", replay_opts_.skip_invalid,
                     "CSV: count and skip invalid values and rows instead of stopping");
+  replay_->add_option("--columns", replay_opts_.columns,
+                      "column map (YAML) of a two-robot CSV from another logger: names, units, "
+                      "delimiter (docs/flight-csv.md)")
+      ->check(CLI::ExistingFile);
   replay_->add_option("--seed", replay_opts_.seed,
                       "what-if random controller's seed when the log has no TRIAL_META")
       ->capture_default_str();

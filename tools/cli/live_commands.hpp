@@ -70,6 +70,7 @@ struct ReplayCmdOptions {
   std::optional<std::string> config;
   bool skip_invalid = false;
   std::uint64_t seed = 1;
+  std::string columns;  // a column map (YAML) for a CSV from another logger; empty: none
 };
 
 struct ExportCmdOptions {

@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <functional>
 #include <stdexcept>
 #include <system_error>
 
@@ -68,17 +69,28 @@ std::string trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
-std::vector<std::string> split_fields(const std::string& line) {
+std::vector<std::string> split_fields(const std::string& line, CsvDelimiter delimiter) {
   std::vector<std::string> out;
+  if (delimiter == CsvDelimiter::kWhitespace) {
+    std::size_t start = line.find_first_not_of(" \t");
+    while (start != std::string::npos) {
+      const auto end = line.find_first_of(" \t", start);
+      out.push_back(line.substr(start, end == std::string::npos ? std::string::npos : end - start));
+      start = end == std::string::npos ? end : line.find_first_not_of(" \t", end);
+    }
+    if (out.empty()) out.emplace_back();  // a blank line: one empty field, as with a comma
+    return out;
+  }
+  const char sep = delimiter == CsvDelimiter::kTab ? '\t' : delimiter == CsvDelimiter::kSemicolon ? ';' : ',';
   std::size_t start = 0;
   while (true) {
-    const auto comma = line.find(',', start);
-    if (comma == std::string::npos) {
+    const auto at = line.find(sep, start);
+    if (at == std::string::npos) {
       out.push_back(trim(line.substr(start)));
       break;
     }
-    out.push_back(trim(line.substr(start, comma - start)));
-    start = comma + 1;
+    out.push_back(trim(line.substr(start, at - start)));
+    start = at + 1;
   }
   return out;
 }
@@ -98,10 +110,35 @@ std::optional<double> parse_number(const std::string& cell) {
   return v;
 }
 
-TimeCell read_time(const std::string& cell) {
+std::optional<double> parse_number(const std::string& cell, const ColumnUnit& unit) {
+  const std::optional<double> v = parse_number(cell);  // the cell is a number (or empty) ...
+  if (!v || !std::isfinite(*v) || unit.is_si()) return v;
+  const std::string body = cell[0] == '+' ? cell.substr(1) : cell;
+  if (unit.degrees) {
+    constexpr long double kRadPerDeg = 3.141592653589793238462643383279502884L / 180.0L;
+    long double deg = 0.0L;
+    const auto r = std::from_chars(body.data(), body.data() + body.size(), deg);
+    if (r.ec != std::errc()) return *v * static_cast<double>(kRadPerDeg);  // beyond long double
+    return static_cast<double>(deg * kRadPerDeg);
+  }
+  // ... so its text is a decimal mantissa with an optional exponent: shift the exponent.
+  const auto e_at = body.find_first_of("eE");
+  long long exponent = 0;
+  if (e_at != std::string::npos) {
+    std::string digits = body.substr(e_at + 1);
+    if (!digits.empty() && digits[0] == '+') digits.erase(0, 1);
+    const auto r = std::from_chars(digits.data(), digits.data() + digits.size(), exponent);
+    // An exponent beyond long long: the value underflowed to 0 already (overflow is inf).
+    if (r.ec != std::errc() || r.ptr != digits.data() + digits.size()) return v;
+  }
+  return parse_number(fmt::format("{}e{}", body.substr(0, e_at), exponent + unit.decimal_exponent));
+}
+
+namespace {
+TimeCell time_cell(const std::function<std::optional<double>()>& parse) {
   TimeCell out;
   try {
-    const std::optional<double> t = parse_number(cell);
+    const std::optional<double> t = parse();
     if (!t) out.problem = "missing time";
     else if (!std::isfinite(*t)) out.problem = "time must be finite";
     else if (std::abs(*t) > 1e12) out.problem = "time out of range (|t| > 1e12 s)";
@@ -110,6 +147,15 @@ TimeCell read_time(const std::string& cell) {
     out.problem = "not a number";
   }
   return out;
+}
+}  // namespace
+
+TimeCell read_time(const std::string& cell) {
+  return time_cell([&] { return parse_number(cell); });
+}
+
+TimeCell read_time(const std::string& cell, const ColumnUnit& unit) {
+  return time_cell([&] { return parse_number(cell, unit); });
 }
 
 TimeOrder time_order(std::int64_t utime, std::int64_t prev_utime, const std::string& prev_t,

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "obsloc/io/column_map.hpp"
+
 namespace obsloc::csv {
 
 // The longest line a flight CSV may hold, in bytes (without its end). A swarm row of 8
@@ -34,12 +36,23 @@ std::string printable(const std::string& s, std::size_t max_chars = 80, bool wit
 std::string trim(const std::string& s);
 
 // The comma-separated fields of a line, each trimmed (no quoting: a field holds no comma).
-std::vector<std::string> split_fields(const std::string& line);
+// Another delimiter (a column map's): split on it; kWhitespace: on runs of blanks, leading and
+// trailing ones ignored, so no field is empty.
+std::vector<std::string> split_fields(const std::string& line,
+                                      CsvDelimiter delimiter = CsvDelimiter::kComma);
 
 // A cell's number: nullopt if the cell is empty. Decimal floating point with an optional '+';
 // "nan" and "inf" are read (for the caller to reject), a value too large reads as +-inf and
 // one too small as 0 or a subnormal. Throws std::invalid_argument("not a number") otherwise.
 std::optional<double> parse_number(const std::string& cell);
+
+// The same in SI for a cell written in `unit` (column_map.hpp): a finite value is the double
+// nearest the cell's decimal value times 10^unit.decimal_exponent (the exponent is shifted in
+// the text, so "2310.5" mm reads as the very double "2.3105" m does); degrees are multiplied by
+// pi/180 in extended precision (long double) and then rounded, so that a degree value written
+// with enough digits reads back to the radian double it came from. NaN, inf, empty and invalid
+// cells as parse_number().
+std::optional<double> parse_number(const std::string& cell, const ColumnUnit& unit);
 
 // A row's time cell (`t`, seconds) as whole microseconds, or the problem with it ("missing
 // time", "not a number", "time must be finite", "time out of range (|t| > 1e12 s)").
@@ -48,6 +61,9 @@ struct TimeCell {
   std::string problem;  // empty: utime is valid
 };
 TimeCell read_time(const std::string& cell);
+// A time cell in `unit` (s, ms, us, ns), converted to seconds as parse_number(cell, unit)
+// does, then to microseconds as above: "10" ms gives the utime "0.01" s gives.
+TimeCell read_time(const std::string& cell, const ColumnUnit& unit);
 
 // Why a row at `utime` cannot follow the previous row's (`prev_utime`, written `prev_t` on
 // line `prev_line`): "non-monotonic time" (not after it) or "time jump" (more than the

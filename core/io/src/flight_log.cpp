@@ -263,11 +263,20 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
   std::int64_t prev_utime = 0;
   long prev_line = 0;
   std::string prev_t;
+  // The file's name and unit of each field: the column map's, else the format's own.
+  const ColumnMap* map = options.columns ? &*options.columns : nullptr;
+  const CsvDelimiter delimiter = map ? map->delimiter : CsvDelimiter::kComma;
+  std::string names[kNumCols];
+  ColumnUnit units[kNumCols];
+  for (int c = 0; c < kNumCols; ++c) {
+    names[c] = map ? map->column_name(kColNames[c]) : std::string(kColNames[c]);
+    if (map) units[c] = map->unit(kColNames[c]);
+  }
 
   while (csv::read_line(in, line, line_no, source)) {
     const std::string stripped = trim(line);
     if (stripped.empty() || stripped[0] == '#') continue;
-    const std::vector<std::string> fields = split_fields(line);
+    const std::vector<std::string> fields = split_fields(line, delimiter);
 
     if (!have_header) {
       have_header = true;
@@ -277,12 +286,12 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
         if (name.empty()) {
           throw FlightLogError(fmt::format("{}:{}: header field {} is empty", source, line_no, f + 1));
         }
-        const auto* it = std::find(std::begin(kColNames), std::end(kColNames), name);
-        if (it == std::end(kColNames)) {
+        const auto* it = std::find(std::begin(names), std::end(names), name);
+        if (it == std::end(names)) {
           st.ignored_columns.push_back(csv::printable(name));
           continue;
         }
-        const auto c = static_cast<std::size_t>(it - std::begin(kColNames));
+        const auto c = static_cast<std::size_t>(it - std::begin(names));
         if (index[c] >= 0) {
           throw FlightLogError(fmt::format("{}:{}: column '{}' appears twice (fields {} and {})",
                                            source, line_no, name, index[c] + 1, f + 1));
@@ -290,20 +299,32 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
         index[c] = static_cast<int>(f);
       }
       for (int c = 0; c < kNumCols; ++c) {
-        if (is_required(static_cast<Col>(c)) && index[c] < 0) {
+        if (index[c] >= 0) continue;
+        // A column the map names must be there (optional or not): a typo in the map is not
+        // silently a missing yaw rate.
+        if (const MappedColumn* m = map ? map->find(kColNames[c]) : nullptr) {
           throw FlightLogError(fmt::format(
-              "{}:{}: required column '{}' is missing (header: {})", source, line_no, kColNames[c],
+              "{}:{}: column '{}' is missing: the column map {} names it for field '{}' (header: {})",
+              source, line_no, csv::printable(m->name), m->where, kColNames[c],
               csv::printable(stripped)));
+        }
+        if (is_required(static_cast<Col>(c))) {
+          throw FlightLogError(fmt::format(
+              "{}:{}: required column '{}' is missing (header: {}){}", source, line_no, kColNames[c],
+              csv::printable(stripped),
+              map ? fmt::format("; the column map {} does not name it", map->source) : ""));
         }
       }
       int truth_cols = 0;
       for (int c = static_cast<int>(Col::kXi); c < kNumCols; ++c) truth_cols += index[c] >= 0;
       if (truth_cols != 0 && truth_cols != 6) {
+        std::vector<std::string> all;
+        for (int c = static_cast<int>(Col::kXi); c < kNumCols; ++c) all.push_back(names[c]);
         for (int c = static_cast<int>(Col::kXi); c < kNumCols; ++c) {
           if (index[c] < 0) {
             throw FlightLogError(fmt::format(
-                "{}:{}: ground-truth column '{}' is missing (give all of xi, yi, yawi, xj, yj, "
-                "yawj or none)", source, line_no, kColNames[c]));
+                "{}:{}: ground-truth column '{}' is missing (give all of {} or none)", source,
+                line_no, csv::printable(names[c]), csv::printable(fmt::format("{}", fmt::join(all, ", ")))));
           }
         }
       }
@@ -326,7 +347,7 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
     }
     auto cell_msg = [&](int c, const std::string& reason) {
       return fmt::format("{}:{}: column '{}' (field {}): value '{}': {}", source, line_no,
-                         kColNames[c], index[c] + 1,
+                         csv::printable(names[c]), index[c] + 1,
                          csv::printable(fields[static_cast<std::size_t>(index[c])]), reason);
     };
     // A cell problem: an error, or (lenient) the cell counts as missing.
@@ -342,7 +363,7 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
       if (index[c] < 0) return std::nullopt;
       std::optional<double> v;
       try {
-        v = parse_number(fields[static_cast<std::size_t>(index[c])]);
+        v = parse_number(fields[static_cast<std::size_t>(index[c])], units[c]);
       } catch (const std::invalid_argument&) {
         bad_cell(c, "not a number");
         return std::nullopt;
@@ -350,7 +371,10 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
       if (!v) return std::nullopt;
       if (std::isnan(*v)) {
         if (nan_is_missing) return std::nullopt;
-        bad_cell(c, "NaN is not allowed here (leave the cell empty for a missing value)");
+        bad_cell(c, delimiter == CsvDelimiter::kWhitespace
+                        ? "NaN is not allowed here (a whitespace-delimited file has no empty cell "
+                          "for a missing value: use delimiter tab or comma)"
+                        : "NaN is not allowed here (leave the cell empty for a missing value)");
         return std::nullopt;
       }
       if (std::isinf(*v)) {
@@ -363,7 +387,7 @@ FlightLog read_flight_csv(std::istream& in, const std::string& source,
     // Time: required, finite, strictly increasing (after rounding to microseconds).
     const int tc = static_cast<int>(Col::kT);
     const std::string& t_cell = fields[static_cast<std::size_t>(index[tc])];
-    const csv::TimeCell t = csv::read_time(t_cell);
+    const csv::TimeCell t = csv::read_time(t_cell, units[tc]);
     if (!t.problem.empty()) {
       bad_row(t.problem, cell_msg(tc, t.problem));
       continue;
@@ -441,7 +465,12 @@ FlightLog read_flight_log(const std::string& path, const CsvReadOptions& options
     std::ifstream probe(path, std::ios::binary);
     if (!probe) throw FlightLogError(fmt::format("{}: cannot open", path));
   }
-  return is_lcm_log(path) ? read_lcm_flight_log(path) : read_flight_csv(path, options);
+  if (!is_lcm_log(path)) return read_flight_csv(path, options);
+  if (options.columns) {
+    throw FlightLogError(fmt::format("{}: an LCM log does not take a column map ({}): the map is "
+                                     "for a CSV's columns", path, options.columns->source));
+  }
+  return read_lcm_flight_log(path);
 }
 
 void write_flight_csv(const FlightLog& log, std::ostream& out) {

@@ -239,6 +239,11 @@ bool is_swarm_flight_csv(const std::string& path) {
 
 SwarmFlightLog read_swarm_flight_csv(std::istream& in, const std::string& source,
                                      const CsvReadOptions& options) {
+  if (options.columns) {
+    throw FlightLogError(fmt::format("{}: a swarm CSV does not take a column map ({}) yet: the map "
+                                     "is for the two-robot format's fields", source,
+                                     options.columns->source));
+  }
   SwarmFlightLog log;
   log.source = source;
   auto& st = log.stats;

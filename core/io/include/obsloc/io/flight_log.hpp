@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "obsloc/io/column_map.hpp"
 #include "obsloc/io/records.hpp"
 #include "obsloc/model/types.hpp"
 #include "obsloc/sim/simulator.hpp"
@@ -90,6 +91,9 @@ struct CsvReadOptions {
   // false (default): any invalid value, non-monotonic time or short/long row is an error.
   // true: invalid cells are treated as missing, bad rows are skipped; both are counted.
   bool skip_invalid = false;
+  // Another logger's names, units and delimiter (column_map.hpp); none: the format's own.
+  // The pair's reader only: the swarm's and the LCM reader refuse a map (FlightLogError).
+  std::optional<ColumnMap> columns;
 };
 
 // True if the file starts with the LCM event-log sync word, or (a damaged first event) holds
@@ -105,12 +109,15 @@ bool is_lcm_log(const std::string& path);
 // Throws FlightLogError if the file cannot be opened or holds no usable odometry.
 FlightLog read_lcm_flight_log(const std::string& path);
 
-// Reads a flight CSV (docs/flight-csv.md). Throws FlightLogError.
+// Reads a flight CSV (docs/flight-csv.md), through options.columns if given: the header's
+// names are the map's, cells are converted from the map's units to SI as they are read
+// (csv_cells.hpp), and messages name the file's own columns. Throws FlightLogError (also for a
+// column the map names that the header lacks, naming the CSV, the map and its line).
 FlightLog read_flight_csv(const std::string& path, const CsvReadOptions& options = {});
 FlightLog read_flight_csv(std::istream& in, const std::string& source,
                           const CsvReadOptions& options = {});
 
-// Either of the above, by content.
+// Either of the above, by content (a column map with an LCM log: FlightLogError).
 FlightLog read_flight_log(const std::string& path, const CsvReadOptions& options = {});
 
 // Writes samples as a flight CSV with shortest round-trip numbers (a re-read gives the very
