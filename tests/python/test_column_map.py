@@ -17,6 +17,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 BUILD = pathlib.Path(os.environ.get("OBSLOC_BUILD_DIR") or ROOT / "build")
 OBSLOC = BUILD / "bin" / "obsloc"
 RELAYOUT = ROOT / "tools" / "scripts" / "relayout.py"
+LONG = ROOT / "tools" / "scripts" / "long_recording.sh"
 PYTHON = ROOT / ".venv" / "bin" / "python"
 
 pytestmark = pytest.mark.skipif(not OBSLOC.exists(), reason=f"{OBSLOC} is not built")
@@ -143,3 +144,23 @@ def test_columns_is_refused_for_lcm_logs_and_swarm_csvs(flight, tmp_path):
     p = run(OBSLOC, "replay", swarm, "--columns", d / "map.yaml", "--out", tmp_path / "r", check=False)
     assert p.returncode == 2
     assert "is a swarm CSV; swarm CSVs do not take a column map yet" in p.stderr
+
+
+def test_long_recording_script_checks_the_two_replays(tmp_path):
+    # The script of docs/long-recording.md, 120 s instead of 900 (a few seconds), no figures.
+    p = run("bash", LONG, "--out", tmp_path / "lr", "--duration", 120, "--no-plot", "--no-remedies")
+    assert "same estimates from the CSV and the other logger's file (12001 rows)" in p.stdout
+    assert "| as recorded (other logger's file) |" in p.stdout
+    cfg = (tmp_path / "lr" / "config.yaml").read_text()
+    assert "range_outage: [53.333333333333336, 69.33333333333333]" in cfg
+    rec = json.loads((tmp_path / "lr" / "replay" / "metrics.json").read_text())["recording"]
+    assert rec["longest_range_gap_s"] >= 16.0  # the outage
+    # The check is not vacuous: a map reading the ranges as centimetres gives other estimates.
+    lr = tmp_path / "lr"
+    (lr / "cm.yaml").write_text((lr / "other-logger-map.yaml").read_text().replace(
+        "{name: uwb_dist_mm, unit: mm}", "{name: uwb_dist_mm, unit: cm}"))
+    run(OBSLOC, "replay", lr / "other-logger.tsv", "--columns", lr / "cm.yaml", "--config",
+        lr / "config.yaml", "--out", lr / "replay-cm")
+    a = (lr / "replay-csv" / "estimates.csv").read_text().splitlines()[1:]
+    b = (lr / "replay-cm" / "estimates.csv").read_text().splitlines()[1:]
+    assert a != b
