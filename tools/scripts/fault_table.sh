@@ -36,7 +36,12 @@ if [ ${#configs[@]} -eq 0 ]; then
            range-delay-200ms range-delay-50ms-fused range-delay-200ms-fused odometry-delay-50ms \
            odometry-delay-200ms odometry-delay-50ms-fused \
            odometry-delay-50ms-fused-norestart odometry-delay-200ms-fused velocity-bias-0.05 \
-           velocity-bias-0.05-states velocity-bias-0.2 velocity-bias-0.2-states; do
+           velocity-bias-0.05-states velocity-bias-0.2 velocity-bias-0.2-states none-calibrating \
+           speed-scale-0.8 speed-scale-0.8-calibrating speed-scale-0.8-known speed-scale-1.2 \
+           speed-scale-1.2-calibrating speed-scale-1.2-known speed-scale-drift \
+           speed-scale-drift-calibrating yaw-rate-scale-0.6 yaw-rate-scale-0.6-calibrating \
+           yaw-rate-scale-1.6 yaw-rate-scale-1.6-calibrating range-offset-0.65 \
+           range-offset-0.65-calibrating range-offset-0.65-known; do
     configs+=("configs/faults/$f.yaml")
   done
 fi
