@@ -74,7 +74,10 @@ Eigen::VectorXd singular_values(const Eigen::Matrix<double, N, 1>& z, const std:
                                 double dh) {
   const auto O = observability_codistribution<N>(RangeOf<N>{dh}, Dynamics<N>{}, z, inputs);
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(O);
-  return svd.singularValues() / svd.singularValues()[0];
+  // N values, largest first: a codistribution of fewer than N rows has the rest at zero.
+  Eigen::VectorXd s = Eigen::VectorXd::Zero(N);
+  s.head(svd.singularValues().size()) = svd.singularValues() / svd.singularValues()[0];
+  return s;
 }
 
 // Under motion that changes (three inputs, with yaw rates), the range sees every direction
@@ -97,7 +100,10 @@ TEST(Calibration, WithoutYawRatesOrWithOneInputSomethingIsUnobservable) {
   Eigen::Matrix<double, 8, 1> z;
   z << 2.0, -1.0, 0.7, 1.1, 0.9, 1.2, 0.8, 0.3;
   EXPECT_LT(singular_values<8>(z, random_inputs(rng, 3, false), 0.0)[7], 1e-12);
-  EXPECT_LT(singular_values<8>(z, random_inputs(rng, 1, true), 0.0)[7], 1e-12);
+  // One input: h, L_a h and L_a L_a h, three rows for eight states.
+  const std::vector<Input> one = random_inputs(rng, 1, true);
+  EXPECT_LT(observability_codistribution<8>(RangeOf<8>{0.0}, Dynamics<8>{}, z, one).rows(), 8);
+  EXPECT_LT(singular_values<8>(z, one, 0.0)[7], 1e-12);
 }
 
 // A range scale c is one direction too many at equal heights: x, y, k_i, k_j times a and c / a
