@@ -6,14 +6,19 @@ add_library(obsloc_app STATIC
   src/campaign.cpp
   src/clock_jump_guard.cpp
   src/controller_factory.cpp
+  src/directory_lock.cpp
   src/failsafe_timer.cpp
   src/live_node_parts.cpp
   src/live_nodes.cpp
+  src/parallel_tasks.cpp
   src/plausibility.cpp
   src/recording_metrics.cpp
   src/replay.cpp
   src/run_meta.cpp
   src/swarm_live_nodes.cpp
+  src/sweep.cpp
+  src/sweep_definition.cpp
+  src/sweep_table.cpp
   src/swarm_replay.cpp
   src/swarm_tally.cpp
   src/swarm_trial.cpp

@@ -1,5 +1,5 @@
 # obsloc: the CLI (CLI11), one source per group of subcommands.
-add_executable(obsloc main.cpp cmd_campaign.cpp live_commands.cpp cmd_node.cpp cmd_live.cpp cmd_replay.cpp)
+add_executable(obsloc main.cpp cmd_campaign.cpp cmd_sweep.cpp live_commands.cpp cmd_node.cpp cmd_live.cpp cmd_replay.cpp)
 target_link_libraries(obsloc PRIVATE obsloc_app CLI11::CLI11 fmt::fmt obsloc_allocator obsloc_warnings)
 # `obsloc live --log`: the lcm wheel's native lcm-logger (its bin/ wrapper is a Python script
 # that does not pass signals on cleanly).

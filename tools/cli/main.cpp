@@ -1,4 +1,4 @@
-// obsloc: the command-line front end (config, sim, campaign, merge; node, live, replay,
+// obsloc: the command-line front end (config, sim, campaign, merge, sweep; node, live, replay,
 // export-csv in live_commands.cpp).
 #include <unistd.h>
 
@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "cmd_campaign.hpp"
+#include "cmd_sweep.hpp"
 #include "cli_checks.hpp"
 #include "live_commands.hpp"
 #include "obsloc/io/config.hpp"
@@ -135,6 +136,9 @@ int main(int argc, char** argv) {
   obsloc::tools::MergeOptions merge_opts;
   auto* merge = app.add_subcommand("merge", "join shard directories into one campaign");
   obsloc::tools::add_merge_options(*merge, merge_opts);
+  obsloc::tools::SweepOptions sweep_opts;
+  auto* sweep = app.add_subcommand("sweep", "campaigns of every cell of --set values on every seed");
+  obsloc::tools::add_sweep_options(*sweep, sweep_opts);
   const auto live_cmds = obsloc::tools::add_live_commands(app);  // node, live, replay, export-csv
 
   try {
@@ -156,6 +160,7 @@ int main(int argc, char** argv) {
     if (sim->parsed()) return run_sim(sim_config, sim_scenario, sim_swarm, spec, sim_duration, sim_json);
     if (campaign->parsed()) return obsloc::tools::run_campaign(campaign_opts);
     if (merge->parsed()) return obsloc::tools::run_merge(merge_opts);
+    if (sweep->parsed()) return obsloc::tools::run_sweep(sweep_opts);
     if (const auto rc = live_cmds->run()) return *rc;
   } catch (const obsloc::ConfigError& e) {
     std::cerr << "obsloc: config error: " << e.what() << "\n";

@@ -1,12 +1,7 @@
 // Campaign orchestration: the trial list, workers, resume, shards, summaries.
 #include "obsloc/app/campaign.hpp"
 
-#include <fcntl.h>
-#include <sys/file.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -15,16 +10,18 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
-#include <thread>
 
 #include <fmt/format.h>
 
 #include "obsloc/sim/metrics.hpp"
 #include "obsloc/model/rng.hpp"
+#include "obsloc/app/directory_lock.hpp"
+#include "obsloc/app/parallel_tasks.hpp"
 #include "obsloc/app/run_meta.hpp"
 #include "obsloc/app/swarm_trial.hpp"
 #include "obsloc/app/trial.hpp"
@@ -36,7 +33,6 @@ using ojson = nlohmann::ordered_json;
 namespace {
 
 constexpr const char* kSetupFile = "campaign-setup.json";
-constexpr const char* kLockFile = "campaign.lock";
 
 std::string trial_name(int k) { return fmt::format("trial-{:03d}", k); }
 
@@ -115,11 +111,6 @@ std::string setup_difference(const ojson& a, const ojson& b) {
   }
   return "";
 }
-
-struct Job {
-  std::string controller;
-  int trial;
-};
 
 // Flattens {"a": {"b": 1}} into {"a_b": 1}, keeping the order.
 void flatten(const ojson& j, const std::string& prefix, ojson& out) {
@@ -240,53 +231,6 @@ ojson aggregate(const std::vector<const ojson*>& results) {
   return agg;
 }
 
-// The advisory lock of a campaign directory: flock(2) on DIR/campaign.lock, which holds the
-// holder's PID. Taken before anything is written into DIR and held until the run ends; the
-// kernel drops it with the process (an exit, a crash, SIGKILL), so a rerun after any of them
-// finds it free. The file itself stays (removing it would let a third run lock a new file
-// while a second still holds the old one).
-class DirectoryLock {
- public:
-  explicit DirectoryLock(const fs::path& dir) {
-    const fs::path path = dir / kLockFile;
-    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd_ < 0) {
-      throw std::runtime_error(fmt::format("{}: cannot open the campaign's lock file: {}",
-                                           path.string(), std::strerror(errno)));
-    }
-    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      const int err = errno;
-      if (err != EWOULDBLOCK) {
-        ::close(fd_);
-        throw std::runtime_error(fmt::format("{}: cannot lock: {}", path.string(), std::strerror(err)));
-      }
-      char buf[32] = {};
-      const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
-      ::close(fd_);
-      std::string pid(buf, n > 0 ? static_cast<std::size_t>(n) : 0);
-      pid.erase(pid.find_last_not_of(" \n") + 1);
-      throw std::runtime_error(fmt::format(
-          "{}: another obsloc run ({}) is writing into this directory (it holds {}); wait for "
-          "it to end or use another --out",
-          dir.string(), pid.empty() ? "PID not written yet" : "PID " + pid, path.string()));
-    }
-    const std::string pid = std::to_string(::getpid()) + "\n";
-    if (::ftruncate(fd_, 0) != 0 ||
-        ::pwrite(fd_, pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
-      const int err = errno;
-      ::close(fd_);
-      throw std::runtime_error(fmt::format("{}: writing the campaign's lock file failed: {}",
-                                           path.string(), std::strerror(err)));
-    }
-  }
-  ~DirectoryLock() { ::close(fd_); }  // unlocks
-  DirectoryLock(const DirectoryLock&) = delete;
-  DirectoryLock& operator=(const DirectoryLock&) = delete;
-
- private:
-  int fd_ = -1;
-};
-
 void prepare_directory(const fs::path& dir, const ojson& setup, bool force) {
   const fs::path setup_path = dir / kSetupFile;
   if (fs::exists(setup_path)) {
@@ -311,90 +255,93 @@ void prepare_directory(const fs::path& dir, const ojson& setup, bool force) {
 
 }  // namespace
 
-CampaignOutcome run_campaign(const LoadedConfig& config, const CampaignSpec& spec,
-                             const std::function<void(const CampaignProgress&)>& progress) {
-  const auto start = std::chrono::steady_clock::now();
+struct OpenCampaign::Parts {
+  LoadedConfig config;
+  CampaignSpec spec;
+  DirectoryLock lock;
+  Parts(const LoadedConfig& c, const CampaignSpec& s) : config(c), spec(s), lock(s.out_dir) {}
+};
+
+OpenCampaign::OpenCampaign(const LoadedConfig& config, const CampaignSpec& spec) {
   if (spec.trials < 1) throw std::invalid_argument("--trials must be at least 1");
   if (spec.shard_count < 1 || spec.shard_index < 1 || spec.shard_index > spec.shard_count) {
     throw std::invalid_argument(
         fmt::format("--shard {}/{}: K must be in 1..N", spec.shard_index, spec.shard_count));
   }
-  const fs::path dir(spec.out_dir);
-  fs::create_directories(dir);
-  const DirectoryLock lock(dir);  // before anything else is written into DIR
-  prepare_directory(dir, setup_json(config, spec), spec.force);
-
-  std::vector<Job> jobs;
-  int skipped = 0;
+  const fs::path root(spec.out_dir);
+  fs::create_directories(root);
+  parts_ = std::make_unique<Parts>(config, spec);  // the lock: before anything else is written
+  prepare_directory(root, setup_json(config, spec), spec.force);
   for (int k = 0; k < spec.trials; ++k) {
     if (k % spec.shard_count != spec.shard_index - 1) continue;
     for (const auto& c : spec.controllers) {
-      fs::create_directories(dir / "results" / c);
-      fs::create_directories(dir / "logs" / c);
-      if (fs::exists(result_path(dir, c, k)) && fs::exists(log_path(dir, c, k))) {
-        ++skipped;
+      fs::create_directories(root / "results" / c);
+      fs::create_directories(root / "logs" / c);
+      if (fs::exists(result_path(root, c, k)) && fs::exists(log_path(root, c, k))) {
+        ++skipped_;
       } else {
-        jobs.push_back({c, k});
+        pending_.push_back({c, k});
       }
     }
   }
+}
 
-  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-  const int n_workers =
-      std::max(1, std::min<int>(spec.jobs > 0 ? spec.jobs : static_cast<int>(hw),
-                                static_cast<int>(jobs.size())));
-  std::atomic<std::size_t> next{0};
-  std::atomic<bool> stop{false};
+OpenCampaign::~OpenCampaign() = default;
+
+const std::string& OpenCampaign::dir() const { return parts_->spec.out_dir; }
+
+void OpenCampaign::run(std::size_t i) const {
+  const CampaignTrial& job = pending_.at(i);
+  const fs::path root(parts_->spec.out_dir);
+  TrialSpec t;
+  t.controller = job.controller;
+  t.seed = trial_seed(parts_->spec.seed, job.trial);
+  t.trial_index = job.trial;
+  t.log_path = log_path(root, job.controller, job.trial).string();
+  // The result goes last: a result file means the log is whole.
+  if (parts_->config.config.sim.robots > 2) {
+    write_atomically(result_path(root, job.controller, job.trial),
+                     to_json(run_swarm_trial(parts_->config, t)).dump(2) + "\n");
+  } else {
+    write_atomically(result_path(root, job.controller, job.trial),
+                     to_json(run_trial(parts_->config, t)).dump(2) + "\n");
+  }
+}
+
+std::string OpenCampaign::trial_label(std::size_t i) const {
+  return pending_.at(i).controller + " " + trial_name(pending_.at(i).trial);
+}
+
+CampaignOutcome run_campaign(const LoadedConfig& config, const CampaignSpec& spec,
+                             const std::function<void(const CampaignProgress&)>& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  const OpenCampaign campaign(config, spec);
   std::mutex mutex;
-  std::exception_ptr error;
   CampaignProgress state;
-  state.total = static_cast<int>(jobs.size());
-  state.skipped = skipped;
-
-  auto worker = [&] {
-    while (!stop) {
-      const std::size_t i = next++;
-      if (i >= jobs.size()) return;
-      const Job& job = jobs[i];
-      try {
-        TrialSpec t;
-        t.controller = job.controller;
-        t.seed = trial_seed(spec.seed, job.trial);
-        t.trial_index = job.trial;
-        t.log_path = log_path(dir, job.controller, job.trial).string();
-        // The result goes last: a result file means the log is whole.
-        if (config.config.sim.robots > 2) {
-          write_atomically(result_path(dir, job.controller, job.trial),
-                           to_json(run_swarm_trial(config, t)).dump(2) + "\n");
-        } else {
-          write_atomically(result_path(dir, job.controller, job.trial),
-                           to_json(run_trial(config, t)).dump(2) + "\n");
-        }
-        std::lock_guard<std::mutex> lock(mutex);
-        ++state.done;
-        state.elapsed_s =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        state.last = job.controller + " " + trial_name(job.trial);
-        if (progress) progress(state);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (!error) error = std::current_exception();
-        stop = true;
-      }
-    }
-  };
-  std::vector<std::thread> threads;
-  for (int w = 1; w < n_workers; ++w) threads.emplace_back(worker);
-  worker();
-  for (auto& t : threads) t.join();
-  if (error) std::rethrow_exception(error);
+  state.total = static_cast<int>(campaign.pending().size());
+  state.skipped = campaign.skipped();
+  run_tasks_in_parallel(spec.jobs, campaign.pending().size(), [&](std::size_t i) {
+    campaign.run(i);
+    std::lock_guard<std::mutex> lock(mutex);
+    ++state.done;
+    state.elapsed_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    state.last = campaign.trial_label(i);
+    if (progress) progress(state);
+  });
 
   CampaignOutcome outcome;
   outcome.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  outcome.ran = static_cast<int>(jobs.size());
-  outcome.skipped = skipped;
+  outcome.ran = static_cast<int>(campaign.pending().size());
+  outcome.skipped = campaign.skipped();
   write_campaign_summary(spec.out_dir, outcome.wall_s);
   return outcome;
+}
+
+std::vector<nlohmann::ordered_json> read_campaign_results(const std::string& dir) {
+  std::vector<nlohmann::ordered_json> out;
+  for (auto& row : read_results(fs::path(dir))) out.push_back(std::move(row.second));
+  return out;
 }
 
 void write_campaign_summary(const std::string& dir_name, double wall_s) {
@@ -462,7 +409,7 @@ void merge_campaigns(const std::string& out_dir, const std::vector<std::string>&
     if (setup.is_null()) {
       setup = this_setup;
       fs::create_directories(out);
-      lock.emplace(out);
+      lock.emplace(out.string());
       prepare_directory(out, setup, false);
     } else {
       const std::string diff = setup_difference(setup, this_setup);

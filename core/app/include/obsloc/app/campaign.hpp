@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -43,6 +44,38 @@ struct CampaignOutcome {
   int skipped = 0;
 };
 
+// One trial of a campaign: trial index k of one controller.
+struct CampaignTrial {
+  std::string controller;
+  int trial = 0;
+};
+
+// A campaign directory opened to run into, what run_campaign is made of (a sweep opens many
+// and runs all their trials in one pool): DIR's lock taken (directory_lock.hpp) before
+// anything is written, its set-up checked against the spec (refused, or wiped with
+// spec.force) and written, and the trials of this shard still to run listed (a trial whose
+// result and log exist is finished). spec.jobs is not used. Throws as run_campaign does.
+class OpenCampaign {
+ public:
+  OpenCampaign(const LoadedConfig& config, const CampaignSpec& spec);
+  ~OpenCampaign();
+  OpenCampaign(const OpenCampaign&) = delete;
+  OpenCampaign& operator=(const OpenCampaign&) = delete;
+
+  const std::vector<CampaignTrial>& pending() const { return pending_; }
+  int skipped() const { return skipped_; }  // finished in an earlier run
+  const std::string& dir() const;
+  // Flies pending()[i] and writes its log, then its result; distinct i may run concurrently.
+  void run(std::size_t i) const;
+  std::string trial_label(std::size_t i) const;  // e.g. "nmpc trial-007"
+
+ private:
+  struct Parts;
+  std::unique_ptr<Parts> parts_;
+  std::vector<CampaignTrial> pending_;
+  int skipped_ = 0;
+};
+
 // Runs (or resumes) the campaign into spec.out_dir. First takes DIR's advisory lock
 // (flock on DIR/campaign.lock, holding the PID; the kernel drops it with the process): a
 // second run into DIR meanwhile throws std::runtime_error at once, naming the holder's PID,
@@ -55,6 +88,10 @@ CampaignOutcome run_campaign(const LoadedConfig& config, const CampaignSpec& spe
 // Joins shard directories into out_dir (holding its lock, as run_campaign does); refuses
 // shards of different set-ups.
 void merge_campaigns(const std::string& out_dir, const std::vector<std::string>& shard_dirs);
+
+// The trial results (each results/<controller>/trial-NNN.json, the `sim --json` object) of a
+// campaign directory, ordered by controller, then trial.
+std::vector<nlohmann::ordered_json> read_campaign_results(const std::string& dir);
 
 // Rewrites summary.csv and campaign.json of a campaign directory from its trial results.
 void write_campaign_summary(const std::string& dir, double wall_s);
