@@ -1,13 +1,15 @@
 """End-to-end tests of `obsloc sweep` (2 cells x 2 seeds x 2 trials x nmpc, random, 2-s trials):
 sweep.csv's rows equal the campaigns' own campaign.json and summary.csv, trials are paired
 across cells, a rerun runs nothing, the job count changes no result, --dry-run writes nothing,
-a bad value in any cell stops it before anything runs."""
+a bad value in any cell stops it before anything runs; obsloc-sweep-report pairs every cell with
+the baseline as obsloc-compare would."""
 import csv
 import json
 import math
 import os
 import pathlib
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -157,3 +159,26 @@ def test_a_bad_value_in_any_cell_fails_before_anything_runs(base, tmp_path):
     r = run("sweep", "--out", out, "--set", "nmpc.horizon=5", "--seeds", "2-1", check=False)
     assert r.returncode == 2 and "--seeds '2-1'" in r.stderr and not out.exists()
 
+
+REPORT = pathlib.Path(sys.executable).with_name("obsloc-sweep-report")  # the venv's console script
+
+
+def test_the_sweep_report_pairs_every_cell_with_the_baseline(swept, tmp_path):
+    r = subprocess.run([str(REPORT), str(swept), "--resamples", "300", "--format", "png"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rep = json.loads((swept / "comparison.json").read_text())
+    assert rep["baseline"] == CELLS[0] and rep["controller"] == "nmpc"
+    assert [c["b"] for c in rep["comparisons"]] == CELLS
+    base = compare.read_trials(CELLS[0], [swept / "cells" / CELLS[0] / f"seed-{s}" for s in SEEDS], "nmpc")
+    for c, cell in zip(rep["comparisons"], CELLS):
+        b = compare.read_trials(cell, [swept / "cells" / cell / f"seed-{s}" for s in SEEDS], "nmpc")
+        direct = json.loads(json.dumps(compare.compare(base, b, 300, 1)))
+        assert {k: v for k, v in c.items() if k != "values"} == direct
+        assert c["values"] == {"sim.range_noise_std": cell.split("=")[1]}
+    md = (swept / "comparison.md").read_text()
+    assert f"## {CELLS[1]}" in md and f"## {CELLS[0]}" not in md
+    figs = sorted(p.name for p in (swept / "figures").glob("sweep_*.png"))
+    assert len(figs) == 6 and "sweep_slowest-axis_t_conv_mean_sim.range_noise_std.png" in figs
+    r = subprocess.run([str(REPORT), str(tmp_path)], capture_output=True, text=True)
+    assert r.returncode == 2 and "sweep.json: no such file" in r.stderr
