@@ -182,3 +182,17 @@ def test_the_sweep_report_pairs_every_cell_with_the_baseline(swept, tmp_path):
     assert len(figs) == 6 and "sweep_slowest-axis_t_conv_mean_sim.range_noise_std.png" in figs
     r = subprocess.run([str(REPORT), str(tmp_path)], capture_output=True, text=True)
     assert r.returncode == 2 and "sweep.json: no such file" in r.stderr
+
+
+def test_many_campaigns_raise_the_open_file_limit_or_say_why_not(base, tmp_path):
+    # 2 cells x 40 seeds: 80 campaign locks held at once, over a soft limit of 64.
+    cmd = (f"'{OBSLOC}' sweep --out '{tmp_path}/{{out}}' --set random.period=1,2 --seeds 1-40 "
+           f"--trials 1 --controllers random --config '{base}' --jobs 2")
+    r = subprocess.run(["bash", "-c", "ulimit -Sn 64 && " + cmd.format(out="soft")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "80 trials run" in r.stderr
+    r = subprocess.run(["bash", "-c", "ulimit -n 64 && " + cmd.format(out="hard")],
+                       capture_output=True, text=True)
+    assert r.returncode == 1
+    assert "a sweep of 80 campaigns holds 208 files open" in r.stderr and "ulimit -Hn" in r.stderr

@@ -2,6 +2,9 @@
 // them, each campaign's summary when it is complete, sweep.csv; the dry run's calibration.
 #include "obsloc/app/sweep.hpp"
 
+#include <sys/resource.h>
+
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
@@ -11,6 +14,7 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include <fmt/format.h>
 
@@ -91,6 +95,22 @@ void prepare_sweep_directory(const fs::path& dir, const SweepPlan& plan, bool fo
   write_file_atomically(path.string(), here.dump(2) + "\n");
 }
 
+// Every open campaign holds its lock file open: raises the soft limit of open files to what
+// the sweep needs (the campaigns, each running trial's log, some spare) up to the hard limit.
+void ensure_file_descriptors(std::size_t campaigns, int jobs) {
+  const rlim_t needed = static_cast<rlim_t>(campaigns) + static_cast<rlim_t>(std::max(jobs, 64)) + 64;
+  rlimit lim{};
+  if (::getrlimit(RLIMIT_NOFILE, &lim) != 0 || lim.rlim_cur == RLIM_INFINITY || lim.rlim_cur >= needed) return;
+  if (lim.rlim_max != RLIM_INFINITY && lim.rlim_max < needed) {
+    throw std::runtime_error(fmt::format(
+        "a sweep of {} campaigns holds {} files open, but this process may open {} at most "
+        "(ulimit -Hn): fewer cells or seeds per run",
+        campaigns, needed, static_cast<unsigned long long>(lim.rlim_max)));
+  }
+  lim.rlim_cur = needed;
+  ::setrlimit(RLIMIT_NOFILE, &lim);
+}
+
 }  // namespace
 
 SweepOutcome run_sweep(const SweepPlan& plan, const SweepRun& run,
@@ -100,6 +120,9 @@ SweepOutcome run_sweep(const SweepPlan& plan, const SweepRun& run,
   fs::create_directories(dir);
   const DirectoryLock lock(dir.string(), kLockFile);  // before anything is written into DIR
   prepare_sweep_directory(dir, plan, run.force);
+  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+  ensure_file_descriptors(static_cast<std::size_t>(plan.campaigns()),
+                          run.jobs > 0 ? run.jobs : static_cast<int>(hw));
 
   const auto& d = plan.definition;
   std::vector<std::unique_ptr<OpenCampaign>> campaigns;

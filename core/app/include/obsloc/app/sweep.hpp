@@ -33,7 +33,8 @@ struct SweepOutcome {
 // discard its results if its own set-up differs (campaigns the definitions share are kept:
 // more seeds add to the finished ones). A non-empty DIR without sweep.json is refused unless
 // run.force. Another baseline alone is accepted (sweep.json is rewritten). Then every campaign
-// is opened (its lock held until the end: one file descriptor each), and the unfinished trials
+// is opened (its lock held until the end: one file descriptor each; the soft limit of open
+// files is raised to what that needs, an error if the hard limit is lower), and the unfinished trials
 // of all of them are run in one pool; a campaign's summary.csv and campaign.json are written
 // as soon as its last trial ends (campaign.json's wall_s: the sweep's wall time then), and
 // sweep.csv at the end. Trial k of campaign seed S flies the same truth and noise in every cell
