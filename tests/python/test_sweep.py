@@ -196,3 +196,18 @@ def test_many_campaigns_raise_the_open_file_limit_or_say_why_not(base, tmp_path)
                        capture_output=True, text=True)
     assert r.returncode == 1
     assert "a sweep of 80 campaigns holds 208 files open" in r.stderr and "ulimit -Hn" in r.stderr
+
+
+def test_a_cell_and_seed_is_the_campaign_obsloc_campaign_makes(swept, tmp_path):
+    cfg = tmp_path / "cell.yaml"
+    cfg.write_text("trial:\n  duration: 2.0\nsim:\n  range_noise_std: 0.3\n")
+    out = tmp_path / "campaign"
+    run("campaign", "--out", out, "--seed", "2", "--trials", "2", "--config", cfg, "--jobs", "2")
+    cell = swept / "cells" / CELLS[1] / "seed-2"
+    assert (out / "campaign-setup.json").read_text() == (cell / "campaign-setup.json").read_text()
+
+    def summary(d):
+        with open(d / "summary.csv", newline="") as f:
+            return [{k: v for k, v in r.items() if not k.startswith(("wall_s", "solve_ms"))}
+                    for r in csv.DictReader(f)]
+    assert summary(out) == summary(cell)
