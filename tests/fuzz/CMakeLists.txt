@@ -28,7 +28,8 @@ if(OBSLOC_FUZZ)
   # Only the core sources the targets reach (config, flight log, messages and what they call;
   # a missing one is a link error of the fuzz build): the NMPC and observability sources are
   # Ceres-heavy and would take most of the fuzz build's time.
-  set(OBSLOC_FUZZ_CORE_SOURCES io/src/config io/src/csv_cells io/src/event_log io/src/flight_log
+  set(OBSLOC_FUZZ_CORE_SOURCES io/src/atomic_file io/src/column_map io/src/config io/src/csv_cells
+      io/src/event_log io/src/flight_log
       io/src/lcm_messages io/src/records io/src/stray_times io/src/swarm_flight_csv io/src/swarm_flight_log
       sim/src/faults sim/src/simulator model/src/rng control/src/task
       estimation/src/fusion_horizon estimation/src/ekf estimation/src/range_measurement
