@@ -25,6 +25,7 @@
 #include "obsloc/app/run_meta.hpp"
 #include "obsloc/app/swarm_trial.hpp"
 #include "obsloc/app/trial.hpp"
+#include "obsloc/io/atomic_file.hpp"
 
 namespace obsloc {
 namespace fs = std::filesystem;
@@ -41,30 +42,6 @@ fs::path result_path(const fs::path& dir, const std::string& ctrl, int k) {
 }
 fs::path log_path(const fs::path& dir, const std::string& ctrl, int k) {
   return dir / "logs" / ctrl / (trial_name(k) + ".lcmlog");
-}
-
-// Writes a file under a temporary name and renames it into place. On failure (a full disk:
-// ENOSPC) the temporary file is removed and the error names it with the system's reason.
-void write_atomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (f == nullptr) {
-    throw std::runtime_error(
-        fmt::format("{}: cannot open for writing: {}", tmp.string(), std::strerror(errno)));
-  }
-  const bool written = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-  int err = errno;
-  const bool flushed = written && std::fflush(f) == 0;
-  if (written && !flushed) err = errno;
-  const bool closed = std::fclose(f) == 0;
-  if (written && flushed && !closed) err = errno;
-  if (!written || !flushed || !closed) {
-    std::error_code ignored;
-    fs::remove(tmp, ignored);
-    throw std::runtime_error(
-        fmt::format("{}: write failed: {}", tmp.string(), std::strerror(err)));
-  }
-  fs::rename(tmp, path);
 }
 
 std::string read_file(const fs::path& path) {
@@ -250,7 +227,7 @@ void prepare_directory(const fs::path& dir, const ojson& setup, bool force) {
     }
   }
   fs::create_directories(dir);
-  write_atomically(setup_path, setup.dump(2) + "\n");
+  write_file_atomically(setup_path.string(), setup.dump(2) + "\n");
 }
 
 }  // namespace
@@ -300,10 +277,10 @@ void OpenCampaign::run(std::size_t i) const {
   t.log_path = log_path(root, job.controller, job.trial).string();
   // The result goes last: a result file means the log is whole.
   if (parts_->config.config.sim.robots > 2) {
-    write_atomically(result_path(root, job.controller, job.trial),
+    write_file_atomically(result_path(root, job.controller, job.trial).string(),
                      to_json(run_swarm_trial(parts_->config, t)).dump(2) + "\n");
   } else {
-    write_atomically(result_path(root, job.controller, job.trial),
+    write_file_atomically(result_path(root, job.controller, job.trial).string(),
                      to_json(run_trial(parts_->config, t)).dump(2) + "\n");
   }
 }
@@ -368,7 +345,7 @@ void write_campaign_summary(const std::string& dir_name, double wall_s) {
     for (const auto& c : columns) cells.push_back(f.contains(c) ? csv_cell(f[c]) : "");
     csv += fmt::format("{}\n", fmt::join(cells, ","));
   }
-  write_atomically(dir / "summary.csv", csv);
+  write_file_atomically((dir / "summary.csv").string(), csv);
 
   ojson campaign;
   campaign["obsloc_version"] = obsloc_version();
@@ -391,7 +368,7 @@ void write_campaign_summary(const std::string& dir_name, double wall_s) {
   campaign["trials_done"] = rows.size();
   campaign["wall_s"] = wall_s;
   campaign["trial_wall_s_sum"] = trial_wall;
-  write_atomically(dir / "campaign.json", campaign.dump(2) + "\n");
+  write_file_atomically((dir / "campaign.json").string(), campaign.dump(2) + "\n");
 }
 
 void merge_campaigns(const std::string& out_dir, const std::vector<std::string>& shard_dirs) {
