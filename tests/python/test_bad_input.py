@@ -16,21 +16,11 @@ import pytest
 
 from obsloc_analysis import cli, logs, plot
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-BUILD = pathlib.Path(os.environ.get("OBSLOC_BUILD_DIR", ROOT / "build"))
-OBSLOC = BUILD / "bin" / "obsloc"
+from obsloc_cli import BUILD, OBSLOC, run
 
 pytestmark = pytest.mark.skipif(not OBSLOC.exists(), reason=f"{OBSLOC} is not built")
 
 TIMING = {"wall_s", "solve_ms_median", "solve_ms_p99", "solve_ms_max"}
-
-
-def run(*args, check=True, **kw):
-    p = subprocess.run([str(OBSLOC), *map(str, args)], capture_output=True, text=True,
-                       timeout=300, **kw)
-    if check and p.returncode != 0:
-        raise AssertionError(f"obsloc {' '.join(map(str, args))} failed ({p.returncode}):\n{p.stderr}")
-    return p
 
 
 def summary_rows(directory):

@@ -10,9 +10,7 @@ import time
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-BUILD = pathlib.Path(os.environ.get("OBSLOC_BUILD_DIR", ROOT / "build"))
-OBSLOC = BUILD / "bin" / "obsloc"
+from obsloc_cli import BUILD, OBSLOC, run
 TYPES = pathlib.Path(os.environ.get("OBSLOC_LCMTYPES_PYTHON", BUILD / "lcmtypes" / "python"))
 
 pytestmark = pytest.mark.skipif(not OBSLOC.exists(), reason=f"{OBSLOC} is not built")
@@ -21,13 +19,6 @@ pytestmark = pytest.mark.skipif(not OBSLOC.exists(), reason=f"{OBSLOC} is not bu
 TIMING = {"wall_s", "solve_ms_median", "solve_ms_p99", "solve_ms_max"}
 # A short campaign keeps the suite quick.
 SHORT = ["--trials", "3", "--config"]
-
-
-def run(*args, check=True, **kw):
-    p = subprocess.run([str(OBSLOC), *map(str, args)], capture_output=True, text=True, **kw)
-    if check and p.returncode != 0:
-        raise AssertionError(f"obsloc {' '.join(map(str, args))} failed ({p.returncode}):\n{p.stderr}")
-    return p
 
 
 @pytest.fixture(scope="session")

@@ -7,15 +7,10 @@ logs and swarm CSVs; plausibility warnings name the file's own column."""
 from __future__ import annotations
 
 import json
-import os
-import pathlib
-import subprocess
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-BUILD = pathlib.Path(os.environ.get("OBSLOC_BUILD_DIR") or ROOT / "build")
-OBSLOC = BUILD / "bin" / "obsloc"
+from obsloc_cli import OBSLOC, ROOT, command as run
 RELAYOUT = ROOT / "tools" / "scripts" / "relayout.py"
 LONG = ROOT / "tools" / "scripts" / "long_recording.sh"
 PYTHON = ROOT / ".venv" / "bin" / "python"
@@ -32,13 +27,6 @@ faults:
   dropout_burst_rate: 0.1
   range_outage: [8.0, 12.0]
 """
-
-
-def run(*args, check=True):
-    p = subprocess.run([str(a) for a in args], capture_output=True, text=True)
-    if check and p.returncode != 0:
-        raise AssertionError(f"{' '.join(map(str, args))} failed ({p.returncode}):\n{p.stderr}")
-    return p
 
 
 @pytest.fixture(scope="module")

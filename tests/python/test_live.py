@@ -20,9 +20,9 @@ import time
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-BUILD = pathlib.Path(os.environ.get("OBSLOC_BUILD_DIR") or ROOT / "build")
-OBSLOC = BUILD / "bin" / "obsloc"
+from obsloc_cli import BUILD, OBSLOC, ROOT
+import obsloc_cli
+
 TYPES = pathlib.Path(os.environ.get("OBSLOC_LCMTYPES_PYTHON") or BUILD / "lcmtypes" / "python")
 VENV_PY = ROOT / ".venv" / "bin" / "python"
 URL = "udpm://239.255.76.67:7667?ttl=0"
@@ -98,13 +98,9 @@ def final_error(log):
     raise AssertionError("no estimate with truth at its time")
 
 
-def run(*args, check=True, **kw):
-    p = subprocess.run([str(OBSLOC), *map(str, args)], capture_output=True, text=True,
-                       timeout=120, **kw)
-    if check and p.returncode != 0:
-        raise AssertionError(f"obsloc {' '.join(map(str, args))} failed ({p.returncode}):\n"
-                             f"{p.stderr}")
-    return p
+def run(*args, **kw):
+    """obsloc_cli.run with two minutes at most (the live runs are paced on the wall clock)."""
+    return obsloc_cli.run(*args, timeout=120, **kw)
 
 
 def _runs(pid):

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
 import pathlib
 import subprocess
@@ -19,9 +18,7 @@ from obsloc_analysis import replay_plot as RP
 from obsloc_analysis.metrics import wrap_angle
 from obsloc_analysis.stats import chi2_ppf
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-BUILD = pathlib.Path(os.environ.get("OBSLOC_BUILD_DIR") or ROOT / "build")
-OBSLOC = BUILD / "bin" / "obsloc"
+from obsloc_cli import OBSLOC, ROOT, run
 PLOT = ROOT / ".venv" / "bin" / "obsloc-plot"
 
 pytestmark = pytest.mark.skipif(not OBSLOC.exists(), reason=f"{OBSLOC} is not built")
@@ -36,13 +33,6 @@ faults:
   dropout_burst_duration: 1.5
   range_outage: [14.0, 19.0]
 """
-
-
-def run(*args, check=True):
-    p = subprocess.run([str(OBSLOC), *map(str, args)], capture_output=True, text=True)
-    if check and p.returncode != 0:
-        raise AssertionError(f"obsloc {' '.join(map(str, args))} failed ({p.returncode}):\n{p.stderr}")
-    return p
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,6 @@ the baseline as obsloc-compare would."""
 import csv
 import json
 import math
-import os
 import pathlib
 import subprocess
 import sys
@@ -16,9 +15,7 @@ import pytest
 
 from obsloc_analysis import compare
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-BUILD = pathlib.Path(os.environ.get("OBSLOC_BUILD_DIR", ROOT / "build"))
-OBSLOC = BUILD / "bin" / "obsloc"
+from obsloc_cli import OBSLOC, run
 
 pytestmark = pytest.mark.skipif(not OBSLOC.exists(), reason=f"{OBSLOC} is not built")
 
@@ -26,13 +23,6 @@ CELLS = ["sim.range_noise_std=0.1", "sim.range_noise_std=0.3"]
 SEEDS = ["1", "2"]
 CONTROLLERS = ["nmpc", "random"]
 TIMING = ("_solve_ms_median", "_wall_s")
-
-
-def run(*args, check=True):
-    p = subprocess.run([str(OBSLOC), *map(str, args)], capture_output=True, text=True)
-    if check and p.returncode != 0:
-        raise AssertionError(f"obsloc {' '.join(map(str, args))} failed ({p.returncode}):\n{p.stderr}")
-    return p
 
 
 @pytest.fixture(scope="module")

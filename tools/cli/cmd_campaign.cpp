@@ -53,6 +53,21 @@ std::vector<std::string> split(const std::string& s, char sep) {
 
 }  // namespace
 
+std::function<void(const CampaignProgress&)> campaign_progress_printer() {
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  return [tty](const CampaignProgress& p) {
+    const double eta = p.done > 0 ? p.elapsed_s / p.done * (p.total - p.done) : 0.0;
+    if (tty) {
+      std::fprintf(stderr, "\r[%d/%d] %.1f s elapsed, ETA %.0f s   ", p.done, p.total, p.elapsed_s, eta);
+      if (p.done == p.total) std::fprintf(stderr, "\n");
+    } else {
+      std::fprintf(stderr, "[%d/%d] %s done, %.1f s elapsed, ETA %.0f s\n", p.done, p.total,
+                   p.last.c_str(), p.elapsed_s, eta);
+    }
+    std::fflush(stderr);
+  };
+}
+
 int run_campaign(const CampaignOptions& o) {
   CampaignSpec spec;
   spec.out_dir = o.out;
@@ -94,18 +109,7 @@ int run_campaign(const CampaignOptions& o) {
   append_swarm_overrides(o.swarm, overrides);
   const LoadedConfig config = load_config(o.config, overrides);
 
-  const bool tty = isatty(STDERR_FILENO) != 0;
-  auto progress = [tty](const CampaignProgress& p) {
-    const double eta = p.done > 0 ? p.elapsed_s / p.done * (p.total - p.done) : 0.0;
-    if (tty) {
-      std::fprintf(stderr, "\r[%d/%d] %.1f s elapsed, ETA %.0f s   ", p.done, p.total, p.elapsed_s, eta);
-      if (p.done == p.total) std::fprintf(stderr, "\n");
-    } else {
-      std::fprintf(stderr, "[%d/%d] %s done, %.1f s elapsed, ETA %.0f s\n", p.done, p.total,
-                   p.last.c_str(), p.elapsed_s, eta);
-    }
-    std::fflush(stderr);
-  };
+  const auto progress = campaign_progress_printer();
   const CampaignOutcome out = obsloc::run_campaign(config, spec, progress);
   std::cerr << fmt::format("campaign: {} trials run, {} already done, wall time {:.1f} s -> {}\n",
                            out.ran, out.skipped, out.wall_s, o.out);

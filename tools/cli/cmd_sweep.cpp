@@ -1,8 +1,6 @@
 // `obsloc sweep`: the definition from the options, checked whole, then the dry run or the run.
 #include "cmd_sweep.hpp"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
@@ -13,6 +11,7 @@
 
 #include <fmt/format.h>
 
+#include "cmd_campaign.hpp"
 #include "obsloc/app/sweep.hpp"
 #include "obsloc/io/config.hpp"
 
@@ -122,18 +121,7 @@ int run_sweep(const SweepOptions& o) {
   }
   if (o.dry_run) return dry_run(plan, o);
 
-  const bool tty = isatty(STDERR_FILENO) != 0;
-  auto progress = [tty](const CampaignProgress& p) {
-    const double eta = p.done > 0 ? p.elapsed_s / p.done * (p.total - p.done) : 0.0;
-    if (tty) {
-      std::fprintf(stderr, "\r[%d/%d] %.1f s elapsed, ETA %.0f s   ", p.done, p.total, p.elapsed_s, eta);
-      if (p.done == p.total) std::fprintf(stderr, "\n");
-    } else {
-      std::fprintf(stderr, "[%d/%d] %s done, %.1f s elapsed, ETA %.0f s\n", p.done, p.total,
-                   p.last.c_str(), p.elapsed_s, eta);
-    }
-    std::fflush(stderr);
-  };
+  const auto progress = campaign_progress_printer();
   SweepRun run;
   run.out_dir = o.out;
   run.jobs = o.jobs;
