@@ -117,25 +117,9 @@ int run_swarm_replay_cmd(const ReplayCmdOptions& o) {
   return run_swarm_replay_cmd(o, log, cfg, config_source);
 }
 
-// A file named as LCM logs are (.lcm, .lcmlog, lcm-logger's lcmlog-DATE.NN) that is not one
-// is refused as such, instead of being read as a flight CSV and failing on its first line.
-void refuse_a_damaged_lcm_log_by_name(const std::string& path) {
-  namespace fs = std::filesystem;
-  const fs::path p(path);
-  const std::string ext = p.extension().string();
-  const bool named = ext == ".lcm" || ext == ".lcmlog" || p.filename().string().rfind("lcmlog-", 0) == 0;
-  if (!named || is_lcm_log(path)) return;
-  std::error_code ec;
-  const auto size = fs::file_size(p, ec);
-  throw FlightLogError(fmt::format(
-      "{}: not an LCM event log: {} (named like one, so not read as a flight CSV)", path,
-      !ec && size == 0 ? "the file is empty" : "no event sync word 0xEDA1DA01 in its first 64 KiB"));
-}
-
 }  // namespace
 
 int run_replay(const ReplayCmdOptions& o) {
-  refuse_a_damaged_lcm_log_by_name(o.file);
   CsvReadOptions csv;
   csv.skip_invalid = o.skip_invalid;
   if (!o.columns.empty()) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <memory>
@@ -460,12 +461,34 @@ FlightLog read_flight_csv(const std::string& path, const CsvReadOptions& options
   return read_flight_csv(in, path, options);
 }
 
+namespace {
+
+// A file named as LCM logs are (.lcm, .lcmlog, lcm-logger's lcmlog-DATE.NN) that is not one is
+// refused as such, instead of being read as a flight CSV and failing on its first line.
+void refuse_a_damaged_lcm_log_by_name(const std::string& path) {
+  namespace fs = std::filesystem;
+  const fs::path p(path);
+  const std::string ext = p.extension().string();
+  const bool named = ext == ".lcm" || ext == ".lcmlog" || p.filename().string().rfind("lcmlog-", 0) == 0;
+  if (!named) return;
+  std::error_code ec;
+  const auto size = fs::file_size(p, ec);
+  throw FlightLogError(fmt::format(
+      "{}: not an LCM event log: {} (named like one, so not read as a flight CSV)", path,
+      !ec && size == 0 ? "the file is empty" : "no event sync word 0xEDA1DA01 in its first 64 KiB"));
+}
+
+}  // namespace
+
 FlightLog read_flight_log(const std::string& path, const CsvReadOptions& options) {
   {
     std::ifstream probe(path, std::ios::binary);
     if (!probe) throw FlightLogError(fmt::format("{}: cannot open", path));
   }
-  if (!is_lcm_log(path)) return read_flight_csv(path, options);
+  if (!is_lcm_log(path)) {
+    refuse_a_damaged_lcm_log_by_name(path);
+    return read_flight_csv(path, options);
+  }
   if (options.columns) {
     throw FlightLogError(fmt::format("{}: an LCM log does not take a column map ({}): the map is "
                                      "for a CSV's columns", path, options.columns->source));

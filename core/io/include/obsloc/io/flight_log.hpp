@@ -117,7 +117,9 @@ FlightLog read_flight_csv(const std::string& path, const CsvReadOptions& options
 FlightLog read_flight_csv(std::istream& in, const std::string& source,
                           const CsvReadOptions& options = {});
 
-// Either of the above, by content (a column map with an LCM log: FlightLogError).
+// Either of the above, by content (a column map with an LCM log: FlightLogError). A file named
+// like an LCM log (.lcm, .lcmlog, lcmlog-DATE.NN) that is not one is a FlightLogError saying so,
+// not read as a CSV.
 FlightLog read_flight_log(const std::string& path, const CsvReadOptions& options = {});
 
 // Writes samples as a flight CSV with shortest round-trip numbers (a re-read gives the very
