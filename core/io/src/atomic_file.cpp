@@ -82,7 +82,9 @@ void write_file_atomically(const std::string& path, const std::function<void(std
   }
   out.flush();
   if (!out || buf.error() != 0) fail("writing failed", buf.error());
-  if (::fsync(fd) != 0 && errno != EINVAL) fail("writing failed", errno);
+  // No fsync: the rename makes the file whole or absent for any reader after a crash of the
+  // program; surviving a power cut is not asked, and an fsync a file doubled the time of a
+  // campaign of cheap trials (300 random trials: 4.7 -> 10.1 s).
   open = false;
   if (::close(fd) != 0) fail("writing failed", errno);
   if (std::rename(part.c_str(), path.c_str()) != 0) {
