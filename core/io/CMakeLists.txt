@@ -18,6 +18,7 @@ add_library(obsloc_io STATIC
   src/message_sink.cpp
   src/records.cpp
   src/stray_times.cpp
+  src/subprocess.cpp
   src/swarm_flight_csv.cpp
   src/swarm_flight_log.cpp
   src/swarm_records.cpp
