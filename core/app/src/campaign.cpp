@@ -208,6 +208,19 @@ ojson aggregate(const std::vector<const ojson*>& results) {
   return agg;
 }
 
+// Puts `from` at `to` (replacing what is there) as a hard link, or a copy where the two are
+// on different file systems or links are refused; through `to`.part and a rename, so `to` is
+// never half there.
+void link_or_copy(const fs::path& from, const fs::path& to) {
+  std::error_code ec;
+  if (fs::equivalent(from, to, ec)) return;  // linked by an earlier merge (rename would keep .part)
+  const fs::path part = to.string() + ".part";
+  fs::remove(part, ec);
+  fs::create_hard_link(from, part, ec);
+  if (ec) fs::copy_file(from, part, fs::copy_options::overwrite_existing);
+  fs::rename(part, to);
+}
+
 void prepare_directory(const fs::path& dir, const ojson& setup, bool force) {
   const fs::path setup_path = dir / kSetupFile;
   if (fs::exists(setup_path)) {
@@ -232,6 +245,21 @@ void prepare_directory(const fs::path& dir, const ojson& setup, bool force) {
 
 }  // namespace
 
+std::vector<CampaignTrial> shard_trials(const CampaignSpec& spec) {
+  std::vector<CampaignTrial> out;
+  for (int k = 0; k < spec.trials; ++k) {
+    if (k % spec.shard_count != spec.shard_index - 1) continue;
+    for (const auto& c : spec.controllers) out.push_back({c, k});
+  }
+  return out;
+}
+
+bool trial_finished(const std::string& dir, const CampaignTrial& trial) {
+  const fs::path root(dir);
+  return fs::exists(result_path(root, trial.controller, trial.trial)) &&
+         fs::exists(log_path(root, trial.controller, trial.trial));
+}
+
 struct OpenCampaign::Parts {
   LoadedConfig config;
   CampaignSpec spec;
@@ -249,16 +277,15 @@ OpenCampaign::OpenCampaign(const LoadedConfig& config, const CampaignSpec& spec)
   fs::create_directories(root);
   parts_ = std::make_unique<Parts>(config, spec);  // the lock: before anything else is written
   prepare_directory(root, setup_json(config, spec), spec.force);
-  for (int k = 0; k < spec.trials; ++k) {
-    if (k % spec.shard_count != spec.shard_index - 1) continue;
-    for (const auto& c : spec.controllers) {
-      fs::create_directories(root / "results" / c);
-      fs::create_directories(root / "logs" / c);
-      if (fs::exists(result_path(root, c, k)) && fs::exists(log_path(root, c, k))) {
-        ++skipped_;
-      } else {
-        pending_.push_back({c, k});
-      }
+  for (const auto& c : spec.controllers) {
+    fs::create_directories(root / "results" / c);
+    fs::create_directories(root / "logs" / c);
+  }
+  for (const CampaignTrial& t : shard_trials(spec)) {
+    if (trial_finished(spec.out_dir, t)) {
+      ++skipped_;
+    } else {
+      pending_.push_back(t);
     }
   }
 }
@@ -404,7 +431,7 @@ void merge_campaigns(const std::string& out_dir, const std::vector<std::string>&
         const fs::path target = out / fs::relative(f.path(), shard);
         fs::create_directories(target.parent_path());
         if (fs::equivalent(shard, out)) continue;
-        fs::copy_file(f.path(), target, fs::copy_options::overwrite_existing);
+        link_or_copy(f.path(), target);
       }
     }
   }

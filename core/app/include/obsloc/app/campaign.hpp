@@ -50,6 +50,14 @@ struct CampaignTrial {
   int trial = 0;
 };
 
+// The trials of shard K/N of a campaign: trial k belongs to shard (k mod N) + 1; each trial
+// index once per controller, ordered by trial, then controller.
+std::vector<CampaignTrial> shard_trials(const CampaignSpec& spec);
+
+// Whether a trial of the campaign directory is finished: its result and its log exist (the
+// result is written last). Only reads; takes no lock.
+bool trial_finished(const std::string& dir, const CampaignTrial& trial);
+
 // A campaign directory opened to run into, what run_campaign is made of (a sweep opens many
 // and runs all their trials in one pool): DIR's lock taken (directory_lock.hpp) before
 // anything is written, its set-up checked against the spec (refused, or wiped with
@@ -86,7 +94,8 @@ CampaignOutcome run_campaign(const LoadedConfig& config, const CampaignSpec& spe
                              const std::function<void(const CampaignProgress&)>& progress);
 
 // Joins shard directories into out_dir (holding its lock, as run_campaign does); refuses
-// shards of different set-ups.
+// shards of different set-ups. A trial's files are hard-linked into out_dir (copied where
+// out_dir is on another file system): the shards keep theirs without doubling the disk used.
 void merge_campaigns(const std::string& out_dir, const std::vector<std::string>& shard_dirs);
 
 // The trial results (each results/<controller>/trial-NNN.json, the `sim --json` object) of a
