@@ -16,8 +16,11 @@ add_library(obsloc_app STATIC
   src/replay.cpp
   src/run_meta.cpp
   src/swarm_live_nodes.cpp
+  src/slurm_client.cpp
   src/sweep.cpp
   src/sweep_definition.cpp
+  src/sweep_slurm.cpp
+  src/sweep_status.cpp
   src/sweep_table.cpp
   src/swarm_replay.cpp
   src/swarm_tally.cpp

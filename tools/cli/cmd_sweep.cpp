@@ -1,10 +1,12 @@
-// `obsloc sweep`: the definition from the options, checked whole, then the dry run or the run.
+// `obsloc sweep`: the definition from the options, checked whole, then the dry run, the run or
+// the Slurm submission; the status; a Slurm array task and the merge job.
 #include "cmd_sweep.hpp"
 
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -12,22 +14,24 @@
 #include <fmt/format.h>
 
 #include "cmd_campaign.hpp"
+#include "self_exe.hpp"
 #include "obsloc/app/sweep.hpp"
+#include "obsloc/app/sweep_slurm.hpp"
+#include "obsloc/app/sweep_status.hpp"
 #include "obsloc/io/config.hpp"
 
 namespace obsloc::tools {
 
 void add_sweep_options(CLI::App& cmd, SweepOptions& o) {
-  cmd.add_option("--out", o.out, "sweep directory")->required();
+  cmd.add_option("--out", o.out, "sweep directory");
   cmd.add_option("--set", o.sets,
                  "KEY=V1,V2,...: a config key and its values; the cells are the product of all "
                  "--set (repeat it)")
-      ->required()
       ->expected(1)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   cmd.add_option("--config", o.config, "base YAML file overriding any subset of the default")
       ->check(CLI::ExistingFile);
-  cmd.add_option("--seeds", o.seeds, "campaign seeds: 1-20, 1,3,5 or both (1-5,8)")->required();
+  cmd.add_option("--seeds", o.seeds, "campaign seeds: 1-20, 1,3,5 or both (1-5,8)");
   cmd.add_option("--trials", o.trials, "trials per controller and campaign")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
@@ -42,6 +46,39 @@ void add_sweep_options(CLI::App& cmd, SweepOptions& o) {
                "reuse a DIR made by another sweep definition, discarding what it does not share");
   cmd.add_flag("--dry-run", o.dry_run,
                "print the cells, the trials and an estimate of the core-hours; write nothing");
+  cmd.add_option("--status", o.status,
+                 "DIR: the sweep's campaigns and, on Slurm, every array task: finished, running, "
+                 "queued, failed (from the files and squeue/sacct); writes nothing");
+
+  auto* slurm = cmd.add_flag("--slurm", o.slurm,
+                             "submit to Slurm instead of running here: one job array over cell x "
+                             "seed x shard, then a dependent merge job; rerun to resubmit what is missing");
+  const std::string group = "Slurm (with --slurm)";
+  cmd.add_option("--partition", o.partition, "sbatch --partition")->needs(slurm)->group(group);
+  cmd.add_option("--time", o.time, "sbatch --time of each array task (e.g. 2:00:00)")->needs(slurm)->group(group);
+  cmd.add_option("--max-running", o.max_running, "array tasks running at once (the array's %K)")
+      ->check(CLI::Range(1, 100000))
+      ->needs(slurm)
+      ->group(group);
+  cmd.add_option("--sbatch-arg", o.sbatch_args, "an argument for sbatch as given (repeat it: --sbatch-arg=--qos=low)")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+      ->allow_extra_args(false)
+      ->needs(slurm)
+      ->group(group);
+  cmd.add_option("--shards", o.shards, "array tasks per campaign (each runs every N-th trial)")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str()
+      ->needs(slurm)
+      ->group(group);
+  cmd.add_option("--cpus-per-task", o.cpus_per_task, "sbatch --cpus-per-task, the threads of each task")
+      ->check(CLI::Range(1, 1024))
+      ->capture_default_str()
+      ->needs(slurm)
+      ->group(group);
+  // What the batch scripts call: hidden (an empty group).
+  cmd.add_option("--slurm-task", o.slurm_task, "run array task I of the Slurm sweep in --out")->group("");
+  cmd.add_flag("--slurm-merge", o.slurm_merge, "merge the Slurm sweep in --out")->group("");
 }
 
 namespace {
@@ -111,15 +148,95 @@ int dry_run(const SweepPlan& plan, const SweepOptions& o) {
 
 }  // namespace
 
+namespace {
+
+void print_status(const SweepStatus& st) {
+  std::cout << fmt::format("sweep {}: {} of {} trials finished, {} campaigns{}\n", st.dir, st.trials_finished,
+                           st.trials, st.campaigns.size(), st.sweep_csv ? ", sweep.csv written" : "");
+  for (const auto& c : st.campaigns) {
+    std::cout << fmt::format("  {}/seed-{}: {}/{}{}\n", c.cell, c.seed, c.finished, c.trials,
+                             c.merged ? " (summary written)" : "");
+  }
+  if (!st.slurm) return;
+  std::map<std::string, int> counts;
+  for (const auto& t : st.tasks) ++counts[t.state];
+  std::string summary;
+  for (const auto& [state, n] : counts) summary += fmt::format("{}{} {}", summary.empty() ? "" : ", ", n, state);
+  std::cout << fmt::format("slurm: {} array tasks ({} a campaign): {}; accounting {}\n", st.tasks.size(),
+                           st.shards, summary, st.accounting ? "on (sacct)" : "off (states from the files and squeue)");
+  for (const auto& t : st.tasks) {
+    if (t.state == "finished") continue;
+    std::cout << fmt::format("  task {}: {} ({}/{} trials) {}{}{}\n", t.task, t.state, t.finished, t.trials,
+                             t.campaign, t.detail.empty() ? "" : ": ", t.detail);
+  }
+  std::cout << fmt::format("merge job {}: {}\n", st.merge_job.empty() ? "-" : st.merge_job, st.merge_state);
+}
+
+int submit(const SweepPlan& plan, const SweepOptions& o) {
+  SlurmSweepOptions s;
+  s.shards = o.shards;
+  s.cpus_per_task = o.cpus_per_task;
+  s.partition = o.partition;
+  s.time = o.time;
+  s.max_running = o.max_running;
+  s.sbatch_args = o.sbatch_args;
+  s.obsloc = self_exe();
+  s.force = o.force;
+  const SlurmSubmission sub = submit_slurm_sweep(plan, o.out, s);
+  const auto tasks = slurm_sweep_tasks(plan, o.shards);
+  std::cout << fmt::format("sweep on Slurm: {} array tasks ({} cells x {} seeds x {} shards): {} finished, {} still "
+                           "queued or running, {} submitted now\n",
+                           tasks.size(), plan.cells.size(), plan.definition.seeds.size(), o.shards, sub.finished,
+                           sub.active.size(), sub.submitted.size());
+  if (!sub.array_job.empty()) {
+    std::cout << fmt::format("  array job {}: tasks {}{}\n", sub.array_job, array_ranges(sub.submitted),
+                             o.max_running > 0 ? fmt::format(", at most {} at once", o.max_running) : "");
+  }
+  if (!sub.merge_job.empty()) std::cout << fmt::format("  merge job {} (after the array tasks succeed)\n", sub.merge_job);
+  if (sub.array_job.empty() && sub.merge_job.empty()) {
+    std::cout << (sub.active.empty() ? "  nothing to submit: every trial is finished and merged\n"
+                                     : "  nothing to submit: the rest is queued or running, with its merge job\n");
+  }
+  std::cout << fmt::format("  obsloc sweep --status {}\n", o.out);
+  return 0;
+}
+
+}  // namespace
+
 int run_sweep(const SweepOptions& o) {
+  if (!o.status.empty()) {
+    print_status(sweep_status(o.status));
+    return 0;
+  }
+  if (o.out.empty()) {
+    std::cerr << "obsloc: sweep: --out DIR is required (or --status DIR)\n";
+    return 2;
+  }
+  if (o.slurm_task) {
+    const auto outcome = run_slurm_sweep_task(o.out, *o.slurm_task, o.jobs, campaign_progress_printer());
+    std::cerr << fmt::format("sweep task {}: {} trials run, {} already done, wall time {:.1f} s\n", *o.slurm_task,
+                             outcome.ran, outcome.skipped, outcome.wall_s);
+    return 0;
+  }
+  if (o.slurm_merge) {
+    merge_slurm_sweep(o.out);
+    std::cerr << fmt::format("sweep merge: {}/sweep.csv written\n", o.out);
+    return 0;
+  }
+  if (o.sets.empty() || o.seeds.empty()) {
+    std::cerr << "obsloc: sweep: --set KEY=V1,V2,... and --seeds are required\n";
+    return 2;
+  }
   SweepPlan plan;
   try {
     plan = plan_sweep(definition_from(o));
+    if (o.slurm) (void)slurm_sweep_tasks(plan, o.shards);  // --shards checked before anything is written
   } catch (const std::invalid_argument& e) {
     std::cerr << "obsloc: sweep: " << e.what() << "\n";
     return 2;
   }
   if (o.dry_run) return dry_run(plan, o);
+  if (o.slurm) return submit(plan, o);
 
   const auto progress = campaign_progress_printer();
   SweepRun run;

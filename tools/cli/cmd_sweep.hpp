@@ -1,4 +1,5 @@
-// The `obsloc sweep` subcommand: options, the dry run's estimate, progress output.
+// The `obsloc sweep` subcommand: options, the dry run's estimate, progress output; on Slurm
+// the submission, the status, and the two modes the batch scripts call (a task, the merge).
 #pragma once
 
 #include <optional>
@@ -21,6 +22,18 @@ struct SweepOptions {
   int jobs = 0;
   bool force = false;
   bool dry_run = false;
+  // --status DIR
+  std::string status;
+  // --slurm and its options
+  bool slurm = false;
+  std::string partition, time;
+  int max_running = 0;
+  std::vector<std::string> sbatch_args;
+  int shards = 1;
+  int cpus_per_task = 1;
+  // What the batch scripts run: --slurm-task I, --slurm-merge
+  std::optional<int> slurm_task;
+  bool slurm_merge = false;
 };
 
 void add_sweep_options(CLI::App& cmd, SweepOptions& o);

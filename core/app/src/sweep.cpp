@@ -32,7 +32,6 @@ using ojson = nlohmann::ordered_json;
 namespace {
 
 constexpr const char* kDefinitionFile = "sweep.json";
-constexpr const char* kLockFile = "sweep.lock";
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -50,49 +49,25 @@ ojson read_definition(const fs::path& path) {
   }
 }
 
-// Removes DIR/cells/<cell>/seed-<S> directories that the plan does not have (--force).
+// Removes the DIR/cells/<cell>/seed-<S> directories that the plan does not have (--force),
+// and the same under DIR/slurm/shards (a Slurm sweep's shards of each campaign).
 void remove_stale_campaigns(const fs::path& dir, const SweepPlan& plan) {
-  const fs::path cells = dir / "cells";
-  if (!fs::exists(cells)) return;
   std::set<std::string> names, seeds;
   for (const auto& c : plan.cells) names.insert(c.name);
   for (const auto s : plan.definition.seeds) seeds.insert(fmt::format("seed-{}", s));
-  for (const auto& cell : fs::directory_iterator(cells)) {
-    if (names.count(cell.path().filename().string()) == 0) {
-      fs::remove_all(cell.path());
-      continue;
-    }
-    if (!cell.is_directory()) continue;
-    for (const auto& seed : fs::directory_iterator(cell.path())) {
-      if (seeds.count(seed.path().filename().string()) == 0) fs::remove_all(seed.path());
-    }
-  }
-}
-
-void prepare_sweep_directory(const fs::path& dir, const SweepPlan& plan, bool force) {
-  const ojson here = definition_json(plan);
-  const fs::path path = dir / kDefinitionFile;
-  if (fs::exists(path)) {
-    const std::string diff = definition_difference(read_definition(path), here);
-    if (!diff.empty()) {
-      if (!force) {
-        throw std::runtime_error(fmt::format(
-            "{}: this directory holds a sweep of another definition ({}); use another --out, or "
-            "--force to discard what the new definition does not share",
-            dir.string(), diff));
+  for (const fs::path& cells : {dir / "cells", dir / "slurm" / "shards"}) {
+    if (!fs::exists(cells)) continue;
+    for (const auto& cell : fs::directory_iterator(cells)) {
+      if (names.count(cell.path().filename().string()) == 0) {
+        fs::remove_all(cell.path());
+        continue;
       }
-      remove_stale_campaigns(dir, plan);
-    }
-  } else if (!force) {
-    for (const auto& e : fs::directory_iterator(dir)) {
-      if (e.path().filename() == kLockFile) continue;
-      throw std::runtime_error(fmt::format(
-          "{}: not empty and not a sweep directory (no {}; it holds {}); use another --out, or "
-          "--force to sweep into it",
-          dir.string(), kDefinitionFile, e.path().filename().string()));
+      if (!cell.is_directory()) continue;
+      for (const auto& seed : fs::directory_iterator(cell.path())) {
+        if (seeds.count(seed.path().filename().string()) == 0) fs::remove_all(seed.path());
+      }
     }
   }
-  write_file_atomically(path.string(), here.dump(2) + "\n");
 }
 
 // Every open campaign holds its lock file open: raises the soft limit of open files to what
@@ -113,13 +88,51 @@ void ensure_file_descriptors(std::size_t campaigns, int jobs) {
 
 }  // namespace
 
+void prepare_sweep_directory(const std::string& dir_name, const SweepPlan& plan, bool force) {
+  const fs::path dir(dir_name);
+  const ojson here = definition_json(plan);
+  const fs::path path = dir / kDefinitionFile;
+  if (fs::exists(path)) {
+    const std::string diff = definition_difference(read_definition(path), here);
+    if (!diff.empty()) {
+      if (!force) {
+        throw std::runtime_error(fmt::format(
+            "{}: this directory holds a sweep of another definition ({}); use another --out, or "
+            "--force to discard what the new definition does not share",
+            dir_name, diff));
+      }
+      remove_stale_campaigns(dir, plan);
+    }
+  } else if (!force) {
+    for (const auto& e : fs::directory_iterator(dir)) {
+      if (e.path().filename() == kSweepLockFile) continue;
+      throw std::runtime_error(fmt::format(
+          "{}: not empty and not a sweep directory (no {}; it holds {}); use another --out, or "
+          "--force to sweep into it",
+          dir_name, kDefinitionFile, e.path().filename().string()));
+    }
+  }
+  write_file_atomically(path.string(), here.dump(2) + "\n");
+}
+
+SweepPlan read_sweep_plan(const std::string& dir) {
+  const fs::path path = fs::path(dir) / kDefinitionFile;
+  if (!fs::exists(path)) throw std::runtime_error(fmt::format("{}: not a sweep directory (no {})", dir, kDefinitionFile));
+  const ojson j = read_definition(path);
+  try {
+    return plan_sweep(definition_from_json(j, path.string()));
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(fmt::format("{}: {}", path.string(), e.what()));
+  }
+}
+
 SweepOutcome run_sweep(const SweepPlan& plan, const SweepRun& run,
                        const std::function<void(const CampaignProgress&)>& progress) {
   const auto start = std::chrono::steady_clock::now();
   const fs::path dir(run.out_dir);
   fs::create_directories(dir);
-  const DirectoryLock lock(dir.string(), kLockFile);  // before anything is written into DIR
-  prepare_sweep_directory(dir, plan, run.force);
+  const DirectoryLock lock(dir.string(), kSweepLockFile);  // before anything is written into DIR
+  prepare_sweep_directory(run.out_dir, plan, run.force);
   const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
   ensure_file_descriptors(static_cast<std::size_t>(plan.campaigns()),
                           run.jobs > 0 ? run.jobs : static_cast<int>(hw));

@@ -236,6 +236,54 @@ ojson definition_json(const SweepPlan& plan) {
   return j;
 }
 
+SweepDefinition definition_from_json(const ojson& j, const std::string& source) {
+  auto need = [&](const char* key, bool ok, const char* what) -> const ojson& {
+    if (!j.is_object() || !j.contains(key) || !ok) {
+      throw std::runtime_error(fmt::format("{}: key '{}' missing or not {}", source, key, what));
+    }
+    return j.at(key);
+  };
+  const auto has = [&](const char* key) { return j.is_object() && j.contains(key); };
+  SweepDefinition d;
+  for (const auto& s : need("sets", has("sets") && j.at("sets").is_array(), "a list")) {
+    if (!s.is_object() || !s.contains("key") || !s["key"].is_string() || !s.contains("values") ||
+        !s["values"].is_array()) {
+      throw std::runtime_error(fmt::format("{}: 'sets': an entry without a key and values: {}", source, s.dump()));
+    }
+    SweepSet set;
+    set.key = s["key"].get<std::string>();
+    for (const auto& v : s["values"]) {
+      if (!v.is_string()) throw std::runtime_error(fmt::format("{}: 'sets': value {} is no string", source, v.dump()));
+      set.values.push_back(v.get<std::string>());
+    }
+    set.text = set.key + "=";
+    for (std::size_t i = 0; i < set.values.size(); ++i) set.text += (i ? "," : "") + set.values[i];
+    d.sets.push_back(std::move(set));
+  }
+  const ojson& base = need("base_config_yaml", has("base_config_yaml") &&
+                           (j.at("base_config_yaml").is_null() || j.at("base_config_yaml").is_string()),
+                           "text or null");
+  if (base.is_string()) {
+    d.base_config = base.get<std::string>();
+    d.base_config_source = source + " (base_config_yaml)";
+  }
+  for (const auto& s : need("seeds", has("seeds") && j.at("seeds").is_array(), "a list")) {
+    if (!s.is_number_integer() || (!s.is_number_unsigned() && s.get<std::int64_t>() < 0)) throw std::runtime_error(fmt::format("{}: 'seeds': {} is no seed", source, s.dump()));
+    d.seeds.push_back(s.get<std::uint64_t>());
+  }
+  d.trials = need("trials", has("trials") && j.at("trials").is_number_integer(), "an integer").get<int>();
+  d.controllers.clear();
+  for (const auto& c : need("controllers", has("controllers") && j.at("controllers").is_array(), "a list")) {
+    if (!c.is_string()) throw std::runtime_error(fmt::format("{}: 'controllers': {} is no name", source, c.dump()));
+    d.controllers.push_back(c.get<std::string>());
+  }
+  const ojson& robots = need("robots", has("robots") && (j.at("robots").is_null() || j.at("robots").is_number_integer()),
+                             "an integer or null");
+  if (!robots.is_null()) d.robots = robots.get<int>();
+  d.baseline = need("baseline", has("baseline") && j.at("baseline").is_string(), "a cell name").get<std::string>();
+  return d;
+}
+
 std::string definition_difference(const ojson& there, const ojson& here) {
   for (const char* key : {"sets", "base_config_yaml", "seeds", "trials", "controllers", "robots"}) {
     const ojson a = there.value(key, ojson()), b = here.value(key, ojson());

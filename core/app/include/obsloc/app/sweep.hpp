@@ -13,6 +13,9 @@
 
 namespace obsloc {
 
+// DIR/sweep.lock: held (directory_lock.hpp) by whatever writes the sweep's own files.
+inline constexpr const char* kSweepLockFile = "sweep.lock";
+
 struct SweepRun {
   std::string out_dir;
   int jobs = 0;        // parallel trials across the whole sweep; 0: one per core
@@ -41,6 +44,16 @@ struct SweepOutcome {
 // and for any run.jobs. Throws std::runtime_error (finished trials stay on disk).
 SweepOutcome run_sweep(const SweepPlan& plan, const SweepRun& run,
                        const std::function<void(const CampaignProgress&)>& progress);
+
+// The sweep directory's definition checked against the plan, then written (DIR/sweep.json),
+// by run_sweep and by a Slurm submission, with DIR's lock held: another definition is refused
+// naming what differs unless `force`, which removes the cell, seed and shard directories the
+// plan does not have; a non-empty DIR without sweep.json is refused unless `force`.
+void prepare_sweep_directory(const std::string& dir, const SweepPlan& plan, bool force);
+
+// The plan of the sweep in DIR, read back from DIR/sweep.json and checked as plan_sweep checks
+// it. Throws std::runtime_error naming the file when DIR holds no sweep or an unreadable one.
+SweepPlan read_sweep_plan(const std::string& dir);
 
 // The dry run's cost estimate: one trial (trial 0 of the first seed) per controller of every
 // cell, flown in memory (no log, nothing written), timed on the wall clock, one at a time.

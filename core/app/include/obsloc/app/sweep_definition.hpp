@@ -78,6 +78,11 @@ SweepPlan plan_sweep(const SweepDefinition& definition);
 // sweep.json: sets, base config text, seeds, trials, controllers, robots, baseline, cells.
 nlohmann::ordered_json definition_json(const SweepPlan& plan);
 
+// The definition a sweep.json holds (definition_json's inverse), for the runs that read it
+// back: a Slurm task, the merge, --status. Throws std::runtime_error naming `source` and the
+// key when a key is missing or of the wrong type; plan_sweep then checks the values.
+SweepDefinition definition_from_json(const nlohmann::ordered_json& j, const std::string& source);
+
 // What differs between two sweep.json definitions (the baseline aside: it only chooses the
 // reference of the comparison), as "'seeds' is [1,2] there, [1,2,3] here"; empty when equal.
 std::string definition_difference(const nlohmann::ordered_json& there,
