@@ -21,6 +21,7 @@ apt_packages=(
   iproute2 util-linux               # private network namespaces for the LCM UDP tests
   clang libclang-rt-14-dev          # libFuzzer (clang's -fsanitize=fuzzer runtime): tools/scripts/fuzz.sh
   cppcheck                          # static analysis of core/: tools/scripts/cppcheck.sh
+  slurm-wlm munge                   # the Slurm sweep test's one-node cluster: tests/slurm/one_node_slurm.sh
 )
 missing=()
 for p in "${apt_packages[@]}"; do
