@@ -69,4 +69,9 @@ foreach(py ${OBSLOC_PYTEST_FILES})
   if(name MATCHES "live")
     set_tests_properties(pytest.${name} PROPERTIES RUN_SERIAL TRUE)
   endif()
+  # The Slurm suites each start a private one-node cluster (tests/slurm/one_node_slurm.sh, as
+  # root): `ctest -L slurm` runs them alone.
+  if(name MATCHES "slurm")
+    set_tests_properties(pytest.${name} PROPERTIES LABELS "pytest;slurm")
+  endif()
 endforeach()
