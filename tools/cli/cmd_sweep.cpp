@@ -150,25 +150,41 @@ int dry_run(const SweepPlan& plan, const SweepOptions& o) {
 
 namespace {
 
+// A line per campaign under way and per task running or failed; the rest counted, queued and
+// unsubmitted tasks as ranges (a sweep may have thousands).
 void print_status(const SweepStatus& st) {
-  std::cout << fmt::format("sweep {}: {} of {} trials finished, {} campaigns{}\n", st.dir, st.trials_finished,
-                           st.trials, st.campaigns.size(), st.sweep_csv ? ", sweep.csv written" : "");
+  int merged = 0, untouched = 0;
   for (const auto& c : st.campaigns) {
-    std::cout << fmt::format("  {}/seed-{}: {}/{}{}\n", c.cell, c.seed, c.finished, c.trials,
-                             c.merged ? " (summary written)" : "");
+    merged += c.merged;
+    untouched += c.finished == 0;
   }
+  std::cout << fmt::format("sweep {}: {} of {} trials finished; {} of {} campaigns complete (summary written); "
+                           "sweep.csv {}\n",
+                           st.dir, st.trials_finished, st.trials, merged, st.campaigns.size(),
+                           st.sweep_csv ? "written" : "not written");
+  for (const auto& c : st.campaigns) {
+    if (!c.merged && c.finished > 0) std::cout << fmt::format("  {}/seed-{}: {}/{}\n", c.cell, c.seed, c.finished, c.trials);
+  }
+  if (untouched > 0) std::cout << fmt::format("  {} campaigns not started\n", untouched);
   if (!st.slurm) return;
   std::map<std::string, int> counts;
-  for (const auto& t : st.tasks) ++counts[t.state];
+  std::map<std::string, std::vector<int>> waiting;  // "queued (Resources)", "not submitted": tasks
+  for (const auto& t : st.tasks) {
+    ++counts[t.state];
+    if (t.state == "queued" || t.state == "not submitted") {
+      waiting[t.state + (t.detail.empty() ? "" : " (" + t.detail + ")")].push_back(t.task);
+    }
+  }
   std::string summary;
   for (const auto& [state, n] : counts) summary += fmt::format("{}{} {}", summary.empty() ? "" : ", ", n, state);
   std::cout << fmt::format("slurm: {} array tasks ({} a campaign): {}; accounting {}\n", st.tasks.size(),
                            st.shards, summary, st.accounting ? "on (sacct)" : "off (states from the files and squeue)");
   for (const auto& t : st.tasks) {
-    if (t.state == "finished") continue;
+    if (t.state == "finished" || t.state == "queued" || t.state == "not submitted") continue;
     std::cout << fmt::format("  task {}: {} ({}/{} trials) {}{}{}\n", t.task, t.state, t.finished, t.trials,
                              t.campaign, t.detail.empty() ? "" : ": ", t.detail);
   }
+  for (const auto& [what, tasks] : waiting) std::cout << fmt::format("  {}: tasks {}\n", what, array_ranges(tasks));
   std::cout << fmt::format("merge job {}: {}\n", st.merge_job.empty() ? "-" : st.merge_job, st.merge_state);
 }
 
