@@ -1,7 +1,7 @@
 """`obsloc sweep --slurm` on a real one-node Slurm (tests/slurm/one_node_slurm.sh): a 2-cell x
 2-seed sweep of 3-trial campaigns in 2 shards each (8 array tasks, at most 2 at once, then the
 dependent merge job) gives the same sweep.csv and trial results as the same sweep run here
-(timing aside); `--status` follows it; rerunning the command submits nothing when all is done,
+(timing aside); `--dry-run` sizes the tasks and writes nothing; `--status` follows it; rerunning the command submits nothing when all is done,
 and only the missing task after one was lost; a failing task leaves the merge job unrun and is
 reported failed with its log, and the rerun resubmits just that task. A cluster that does not
 start fails the test (slurm_cluster.py), it does not skip."""
@@ -74,6 +74,9 @@ def test_a_slurm_sweep_equals_the_local_one_and_resubmits_only_what_is_missing(t
     local, remote = tmp_path / "local", tmp_path / "remote"
     run(*definition(local, base), "--jobs", "2")
     submit = [*definition(remote, base), "--slurm", "--shards", "2", "--max-running", "2"]
+    dry = run(*submit, "--dry-run").stdout
+    assert "slurm: 8 array tasks (2 cells x 2 seeds x 2 shards) of up to 2 trials per controller" in dry, dry
+    assert not remote.exists()
     with one_node_slurm(tmp_path) as env:
         first = run(*submit, env=env).stdout
         assert "8 array tasks (2 cells x 2 seeds x 2 shards): 0 finished" in first, first

@@ -143,28 +143,46 @@ int dry_run(const SweepPlan& plan, const SweepOptions& o) {
       "estimate: {:.3g} core-hours (calibration {:.1f} s; logs not written in it), about {:.3g} h "
       "of wall time at --jobs {} if the machine has {} free cores\n",
       cal.core_hours, cal.calibration_s, cal.core_hours / jobs, jobs, jobs);
+  if (o.slurm) {
+    // A task: every N-th trial of one campaign (the first shards take one more when N does
+    // not divide the trials), all controllers, on --cpus-per-task threads.
+    const int per_task = (d.trials + o.shards - 1) / o.shards;
+    double lo = 1e300, hi = 0.0;
+    for (std::size_t i = 0; i < plan.cells.size(); ++i) {
+      double t = 0.0;
+      for (const double s : cal.trial_s[i]) t += s * per_task;
+      lo = std::min(lo, t);
+      hi = std::max(hi, t);
+    }
+    const std::string span = hi - lo < 0.05 * hi ? fmt::format("{:.3g}", hi) : fmt::format("{:.3g}-{:.3g}", lo, hi);
+    std::cout << fmt::format(
+        "slurm: {} array tasks ({} cells x {} seeds x {} shards) of up to {} trials per controller, about "
+        "{} s of one core each (divide by --cpus-per-task {}; set --time with a margin)\n",
+        static_cast<std::size_t>(plan.campaigns()) * static_cast<std::size_t>(o.shards), plan.cells.size(),
+        d.seeds.size(), o.shards, per_task, span, o.cpus_per_task);
+  }
   return 0;
 }
-
-}  // namespace
-
-namespace {
 
 // A line per campaign under way and per task running or failed; the rest counted, queued and
 // unsubmitted tasks as ranges (a sweep may have thousands).
 void print_status(const SweepStatus& st) {
-  int merged = 0, untouched = 0;
+  int merged = 0, untouched = 0, unmerged = 0;
   for (const auto& c : st.campaigns) {
     merged += c.merged;
     untouched += c.finished == 0;
+    unmerged += !c.merged && c.finished == c.trials;
   }
   std::cout << fmt::format("sweep {}: {} of {} trials finished; {} of {} campaigns complete (summary written); "
                            "sweep.csv {}\n",
                            st.dir, st.trials_finished, st.trials, merged, st.campaigns.size(),
                            st.sweep_csv ? "written" : "not written");
   for (const auto& c : st.campaigns) {
-    if (!c.merged && c.finished > 0) std::cout << fmt::format("  {}/seed-{}: {}/{}\n", c.cell, c.seed, c.finished, c.trials);
+    if (c.finished > 0 && c.finished < c.trials) {
+      std::cout << fmt::format("  {}/seed-{}: {}/{}\n", c.cell, c.seed, c.finished, c.trials);
+    }
   }
+  if (unmerged > 0) std::cout << fmt::format("  {} campaigns with every trial done, not merged yet\n", unmerged);
   if (untouched > 0) std::cout << fmt::format("  {} campaigns not started\n", untouched);
   if (!st.slurm) return;
   std::map<std::string, int> counts;
@@ -246,7 +264,7 @@ int run_sweep(const SweepOptions& o) {
   SweepPlan plan;
   try {
     plan = plan_sweep(definition_from(o));
-    if (o.slurm) (void)slurm_sweep_tasks(plan, o.shards);  // --shards checked before anything is written
+    if (o.slurm || o.shards != 1) (void)slurm_sweep_tasks(plan, o.shards);  // --shards checked first
   } catch (const std::invalid_argument& e) {
     std::cerr << "obsloc: sweep: " << e.what() << "\n";
     return 2;
