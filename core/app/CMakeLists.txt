@@ -15,6 +15,7 @@ add_library(obsloc_app STATIC
   src/recording_metrics.cpp
   src/replay.cpp
   src/run_meta.cpp
+  src/swarm_controller_runner.cpp
   src/swarm_live_nodes.cpp
   src/slurm_client.cpp
   src/sweep.cpp

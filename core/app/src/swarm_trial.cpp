@@ -8,10 +8,8 @@
 #include <stdexcept>
 
 #include "obsloc/app/run_meta.hpp"
+#include "obsloc/app/swarm_controller_runner.hpp"
 #include "obsloc/app/swarm_tally.hpp"
-#include "obsloc/control/swarm_nmpc.hpp"
-#include "obsloc/control/swarm_random_controller.hpp"
-#include "obsloc/control/task.hpp"
 #include "obsloc/estimation/joint_swarm_estimator.hpp"
 #include "obsloc/estimation/swarm_estimator.hpp"
 #include "obsloc/io/message_sink.hpp"
@@ -28,10 +26,7 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
   const Config& cfg = loaded.config;
   const int M = cfg.sim.robots;
   if (M < 3) throw std::invalid_argument("a swarm trial needs sim.robots > 2 (2 is the pair trial)");
-  if (spec.controller != "random" && spec.controller != "nmpc") {
-    throw std::invalid_argument("sim.robots = " + std::to_string(M) + ": controller '" +
-                                spec.controller + "' does not plan a swarm; use random or nmpc");
-  }
+  SwarmControllerRunner controller(spec.controller, cfg, M, spec.seed);
   if (cfg.sim.faults.any()) throw std::invalid_argument("sim.robots > 2: sensor faults are the pair's only");
   if (spec.relative_yaw) throw std::invalid_argument("sim.robots > 2: --relative-yaw is the pair's example");
 
@@ -40,11 +35,6 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
   const RangeSchedule schedule(ranging_pairs(M, cfg.sim.range_pairs), cfg.sim.range_period_steps);
   SwarmSimulator sim(cfg.sim, M, schedule, cfg.nmpc.d_safe, spec.seed);
   const auto estimator = make_swarm_estimator(cfg.estimator.swarm, M, cfg.estimator, cfg.ekf);
-  const bool nmpc = spec.controller == "nmpc";
-  SwarmRandomController random(cfg.random, M, dt, spec.seed);
-  std::unique_ptr<SwarmNmpcController> planner;
-  if (nmpc) planner = std::make_unique<SwarmNmpcController>(cfg.nmpc, M, dt);
-  const Task task(cfg.task);
   MessageSink sink(spec.log_path, spec.lcm_url);
   sink.write(run_meta(spec.controller, spec.seed, spec.trial_index, loaded));
 
@@ -57,10 +47,12 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
   r.trial_index = spec.trial_index;
   r.robots = M;
 
+  SwarmEstimateRecord estimate;  // what SWARM_ESTIMATE carries: the controller's input
   auto record = [&](std::int64_t step) {
     const std::int64_t utime = step_utime(step, dt);
     sink.write(swarm_truth_record(utime, sim));
-    sink.write(swarm_estimate_record(utime, *estimator));
+    estimate = swarm_estimate_record(utime, *estimator);
+    sink.write(estimate);
     for (int k = 1; k < M; ++k) {
       tally.estimate(static_cast<double>(step) * dt, k, estimator->state(k), estimator->covariance(k),
                      sim.relative_truth(k));
@@ -68,26 +60,11 @@ SwarmTrialResult run_swarm_trial(const LoadedConfig& loaded, const TrialSpec& sp
     tally.poses(sim.poses());
   };
   record(0);
-  ControllerStatus status;
-  SwarmControllerInput in;
-  in.task = task.active() ? &task : nullptr;
-  std::vector<BodyVelocity> planned;
   for (std::int64_t k = 0; k < steps; ++k) {
     if (spec.progress && k % kProgressSteps == 0 && k > 0) spec.progress(k, steps);
     const std::int64_t utime = step_utime(k, dt);
-    if (nmpc) {
-      in.step = k;
-      in.t = static_cast<double>(k) * dt;
-      in.estimates.clear();
-      in.covariances.clear();
-      for (int f = 1; f < M; ++f) {
-        in.estimates.push_back(estimator->state(f));
-        in.covariances.push_back(estimator->covariance(f));
-      }
-      planned = planner->command(in, status);
-      sink.write(StatusRecord{utime, spec.controller, status});
-    }
-    const std::vector<BodyVelocity>& u = nmpc ? planned : random.command(k);
+    const std::vector<BodyVelocity>& u = controller.command(estimate, k, static_cast<double>(k) * dt);
+    if (controller.reports_status()) sink.write(StatusRecord{utime, spec.controller, controller.status()});
     sink.write(SwarmCommandRecord{utime, spec.controller, u});
     const SwarmMeasurements m = sim.step(u);
     const std::int64_t utime_next = step_utime(k + 1, dt);
