@@ -1,6 +1,7 @@
 // The swarm's live nodes on an in-process memq:// bus: in lockstep they reproduce the
-// in-process swarm trial estimate for estimate; bad and missing input is dropped, counted or
-// held as documented; the failsafe commands every robot to zero.
+// in-process swarm trial (random baseline and swarm NMPC) estimate for estimate and command for
+// command; bad and missing input is dropped, counted or held as documented; the failsafe
+// commands every robot to zero.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -13,6 +14,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "lcm_messages.hpp"
+#include "obsloc/app/swarm_controller_runner.hpp"
 #include "obsloc/app/swarm_live_nodes.hpp"
 #include "obsloc/app/swarm_replay.hpp"
 #include "obsloc/app/swarm_trial.hpp"
@@ -29,11 +31,11 @@ namespace {
 using namespace std::chrono_literals;
 
 LoadedConfig swarm_config(int robots, const std::string& pairs, const std::string& estimator,
-                          double duration, int range_period_steps = 1) {
+                          double duration, int range_period_steps = 1, const std::string& more = "") {
   return load_config_text("trial:\n  duration: " + std::to_string(duration) + "\nsim:\n  robots: " +
                               std::to_string(robots) + "\n  range_pairs: " + pairs +
                               "\n  range_period_steps: " + std::to_string(range_period_steps) +
-                              "\nestimator:\n  swarm: " + estimator + "\n",
+                              "\nestimator:\n  swarm: " + estimator + "\n" + more,
                           "test");
 }
 
@@ -84,10 +86,11 @@ long at(const std::map<std::string, long>& m, const std::string& k) {
   return it == m.end() ? 0 : it->second;
 }
 
-// The SWARM_ESTIMATE and SWARM_COMMAND records of a swarm trial's log, in order.
+// The SWARM_ESTIMATE, SWARM_COMMAND and CONTROLLER_STATUS records of a swarm trial's log, in order.
 struct TrialLog {
   std::vector<SwarmEstimateRecord> estimates;
   std::vector<SwarmCommandRecord> commands;
+  std::vector<StatusRecord> statuses;
   long truths = 0;
 };
 TrialLog read_trial_log(const std::string& path) {
@@ -103,6 +106,10 @@ TrialLog read_trial_log(const std::string& path) {
       swarm_command_t m;
       EXPECT_TRUE(decode_message(ev.data.data(), ev.data.size(), m));
       out.commands.push_back(to_record(m));
+    } else if (ev.channel == channel::kControllerStatus) {
+      controller_status_t m;
+      EXPECT_TRUE(decode_message(ev.data.data(), ev.data.size(), m));
+      out.statuses.push_back(to_record(m));
     } else if (ev.channel == channel::kSwarmGroundTruth) {
       ++out.truths;
     }
@@ -123,13 +130,33 @@ void expect_same_estimate(const SwarmEstimateRecord& a, const SwarmEstimateRecor
   }
 }
 
-// Sim, estimator and controller on one memq bus, stepped by hand in lockstep: every SWARM_ESTIMATE
-// and SWARM_COMMAND equals the in-process trial's, bit for bit. With range_period_steps 2 half
-// the steps have no range and close by their wait (polled as if it had run out).
-void expect_lockstep_reproduces_trial(const LoadedConfig& cfg, std::uint64_t seed) {
+// The same solver report but for its wall-clock solve time.
+void expect_same_status(const StatusRecord& a, const StatusRecord& b, std::size_t k) {
+  ASSERT_EQ(a.utime, b.utime) << k;
+  ASSERT_EQ(a.controller, b.controller) << k;
+  const ControllerStatus& x = a.status;
+  const ControllerStatus& y = b.status;
+  ASSERT_EQ(x.iterations, y.iterations) << k;
+  ASSERT_EQ(x.cost, y.cost) << k;
+  ASSERT_EQ(x.cost_observability, y.cost_observability) << k;
+  ASSERT_EQ(x.f_O, y.f_O) << k;
+  ASSERT_EQ(x.termination, y.termination) << k;
+  ASSERT_EQ(x.fallback, y.fallback) << k;
+  ASSERT_EQ(x.solver_failures, y.solver_failures) << k;
+  ASSERT_EQ(x.max_violation_dynamics, y.max_violation_dynamics) << k;
+  ASSERT_EQ(x.max_violation_d_safe, y.max_violation_d_safe) << k;
+  ASSERT_EQ(x.max_violation_position, y.max_violation_position) << k;
+}
+
+// Sim, estimator and controller on one memq bus, stepped by hand in lockstep: every SWARM_ESTIMATE,
+// SWARM_COMMAND and CONTROLLER_STATUS (the NMPC's) equals the in-process trial's, bit for bit
+// (but the solve time). With range_period_steps 2 half the steps have no range and close by their
+// wait (polled as if it had run out).
+void expect_lockstep_reproduces_trial(const LoadedConfig& cfg, std::uint64_t seed,
+                                      const std::string& controller = "random") {
   const double duration = cfg.config.trial.duration;
   TrialSpec spec;
-  spec.controller = "random";
+  spec.controller = controller;
   spec.seed = seed;
   // Two tests call this; ctest -j runs them side by side: each its own file.
   spec.log_path = testing::TempDir() + "obsloc_swarm_live_" +
@@ -140,17 +167,19 @@ void expect_lockstep_reproduces_trial(const LoadedConfig& cfg, std::uint64_t see
 
   LcmBus bus("memq://");
   lcm::LCM& lcm = bus.native();
-  Recorder rec(lcm, {"SWARM_ESTIMATE", "SWARM_COMMAND", "SWARM_GROUND_TRUTH", "RANGE", "TRIAL_META"});
+  Recorder rec(lcm, {"SWARM_ESTIMATE", "SWARM_COMMAND", "CONTROLLER_STATUS", "SWARM_GROUND_TRUTH",
+                     "RANGE", "TRIAL_META"});
   SimNodeOptions so;
   so.seed = seed;
   so.duration = duration;
   so.lockstep = true;
-  so.meta_controller = "random";
+  so.meta_controller = controller;
   SwarmSimNode sim(bus, cfg, so);
   EstimatorNodeOptions eo;
   eo.duration = duration;
   SwarmEstimatorNode est(bus, cfg.config, eo);
   ControllerNodeOptions co;
+  co.controller = controller;
   co.seed = seed;
   co.estimate_timeout_s = 3600.0;
   co.duration = duration;
@@ -190,6 +219,17 @@ void expect_lockstep_reproduces_trial(const LoadedConfig& cfg, std::uint64_t see
     const SwarmCommandRecord c = to_record(cmds[k]);
     ASSERT_EQ(c.utime, trial.commands[k].utime) << k;
     ASSERT_EQ(c.velocity, trial.commands[k].velocity) << k;
+    ASSERT_EQ(c.controller, controller) << k;
+  }
+  const auto statuses = rec.get<controller_status_t>("CONTROLLER_STATUS");
+  ASSERT_EQ(statuses.size(), trial.statuses.size());
+  for (std::size_t k = 0; k < statuses.size(); ++k) expect_same_status(to_record(statuses[k]), trial.statuses[k], k);
+  if (controller == "nmpc") {
+    ASSERT_EQ(statuses.size(), cmds.size());  // one report per command
+    EXPECT_GT(trial.statuses.back().status.iterations, 0);
+    EXPECT_EQ(ctl.report()["solver_failures"].get<int>(), trial.statuses.back().status.solver_failures);
+  } else {
+    EXPECT_TRUE(statuses.empty());
   }
   EXPECT_EQ(static_cast<long>(rec.count("SWARM_GROUND_TRUTH")), trial.truths);
   EXPECT_EQ(rec.count("TRIAL_META"), 1u);
@@ -205,6 +245,21 @@ TEST(SwarmLive, LockstepOnMemqReproducesTheInProcessJointTrial) {
 
 TEST(SwarmLive, LockstepOnMemqReproducesTheInProcessStarTrialWithStepsWithoutRanges) {
   expect_lockstep_reproduces_trial(swarm_config(5, "star", "star", 3.0, 2), 8);
+}
+
+// The swarm NMPC over LCM plans what it plans in process: the same commands and solver reports.
+TEST(SwarmLive, LockstepOnMemqReproducesTheInProcessNmpcTrial) {
+  expect_lockstep_reproduces_trial(swarm_config(3, "all", "joint", 3.0), 2, "nmpc");
+}
+
+// ... also with the formation task (J_C's reference moves with the step's time) and steps
+// without a range.
+TEST(SwarmLive, LockstepOnMemqReproducesTheInProcessNmpcFormationOfFourWithStepsWithoutRanges) {
+  // The circle, whose reference depends on t, from 1 s.
+  const LoadedConfig cfg =
+      swarm_config(4, "star", "star", 2.0, 2, "task:\n  scenario: formation\n  circle_start: 1.0\n");
+  ASSERT_TRUE(cfg.config.task.circle_start == 1.0 && cfg.config.task.scenario == "formation");
+  expect_lockstep_reproduces_trial(cfg, 5, "nmpc");
 }
 
 // `obsloc live --robots M` evaluates its recording from the recorded SWARM_ESTIMATE messages:
@@ -489,6 +544,76 @@ TEST(SwarmLive, ControllerDropsBadEstimatesAndFailsSafe) {
   EXPECT_EQ(to_record(after[3]).velocity, reference.command(200));
 }
 
+// The NMPC node: a command and a CONTROLLER_STATUS for each estimate it answers, the plan of
+// the runner the trial uses given the same estimates and steps; an estimate whose followers are
+// not 1..M-1 in order is dropped as invalid; the failsafe's status names the NMPC.
+TEST(SwarmLive, NmpcControllerAnswersWithTheTrialsPlanAndAStatus) {
+  const LoadedConfig cfg = swarm_config(3, "all", "joint", 10.0);
+  LcmBus bus("memq://");
+  lcm::LCM& lcm = bus.native();
+  Recorder rec(lcm, {"SWARM_COMMAND", "CONTROLLER_STATUS"});
+  ControllerNodeOptions opt;
+  opt.controller = "nmpc";
+  opt.estimate_timeout_s = 0.05;
+  opt.failsafe_period_s = 0.01;
+  SwarmControllerNode ctl(bus, cfg, opt);
+  SwarmControllerRunner reference("nmpc", cfg.config, 3, 1);
+  auto estimate = [](std::int64_t u) {
+    SwarmEstimateRecord e;
+    e.utime = u;
+    e.estimator = "joint";
+    for (int k = 1; k <= 2; ++k) {
+      FollowerEstimate f;
+      f.robot = k;
+      f.x = State(1.5 * k, -0.5 * k, 0.2 * k);
+      f.P = Covariance::Identity() * (0.3 / k);
+      e.followers.push_back(f);
+    }
+    return e;
+  };
+  auto poll = [&] {
+    bus.handle_pending();
+    ctl.poll(WallClock::now());
+    bus.handle_pending();
+  };
+  send(lcm, "SWARM_ESTIMATE", estimate(0));
+  poll();
+  send(lcm, "SWARM_ESTIMATE", estimate(10'000));
+  send(lcm, "SWARM_ESTIMATE", estimate(30'000));  // supersedes the one before: step 3 is answered
+  poll();
+  SwarmEstimateRecord swapped = estimate(40'000);
+  std::swap(swapped.followers[0], swapped.followers[1]);
+  send(lcm, "SWARM_ESTIMATE", swapped);
+  poll();
+  const auto cmds = rec.get<swarm_command_t>("SWARM_COMMAND");
+  const auto status = rec.get<controller_status_t>("CONTROLLER_STATUS");
+  ASSERT_EQ(cmds.size(), 2u);
+  ASSERT_EQ(status.size(), 2u);
+  EXPECT_EQ(to_record(cmds[0]).velocity, reference.command(estimate(0), 0, 0.0));
+  EXPECT_EQ(to_record(cmds[1]).velocity, reference.command(estimate(30'000), 3, 0.03));
+  EXPECT_EQ(cmds[1].utime, 30'000);
+  EXPECT_EQ(cmds[1].controller, "nmpc");
+  EXPECT_EQ(status[1].utime, 30'000);
+  EXPECT_EQ(status[1].controller, "nmpc");
+  EXPECT_EQ(status[1].iterations, reference.status().iterations);
+  EXPECT_EQ(status[1].cost, reference.status().cost);
+  EXPECT_GT(status[1].solve_ms, 0.0);
+  EXPECT_GT(status[1].iterations, 0);
+  EXPECT_EQ(ctl.report()["superseded"].get<long>(), 1);
+  EXPECT_EQ(at(ctl.counts().invalid, "SWARM_ESTIMATE"), 1);  // the swapped followers
+  EXPECT_GT(ctl.report()["solve_ms_max"].get<double>(), 0.0);
+
+  const auto t0 = WallClock::now();
+  ctl.poll(t0 + 100ms);
+  bus.handle_pending();
+  const auto after = rec.get<controller_status_t>("CONTROLLER_STATUS");
+  ASSERT_EQ(after.size(), 3u);
+  EXPECT_EQ(after[2].termination, "FAILSAFE_NO_ESTIMATE");
+  EXPECT_EQ(after[2].controller, "nmpc");
+  EXPECT_EQ(to_record(rec.get<swarm_command_t>("SWARM_COMMAND")[2]).velocity,
+            std::vector<BodyVelocity>(3, BodyVelocity::Zero()));
+}
+
 TEST(SwarmLive, NodesRefuseWhatTheSwarmCannotDo) {
   LcmBus bus("memq://");
   const LoadedConfig pair = load_config_text("trial:\n  duration: 1\n", "test");
@@ -496,13 +621,13 @@ TEST(SwarmLive, NodesRefuseWhatTheSwarmCannotDo) {
   EXPECT_THROW(SwarmEstimatorNode(bus, pair.config, EstimatorNodeOptions{}), std::invalid_argument);
   EXPECT_THROW(SwarmControllerNode(bus, pair, ControllerNodeOptions{}), std::invalid_argument);
   const LoadedConfig swarm = swarm_config(3, "all", "joint", 1.0);
-  ControllerNodeOptions nmpc;
-  nmpc.controller = "nmpc";
+  ControllerNodeOptions pid;
+  pid.controller = "pid";
   try {
-    SwarmControllerNode ctl(bus, swarm, nmpc);
-    ADD_FAILURE() << "the NMPC was accepted for a swarm";
+    SwarmControllerNode ctl(bus, swarm, pid);
+    ADD_FAILURE() << "an unknown controller was accepted for a swarm";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("nmpc"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("'pid'"), std::string::npos) << e.what();
   }
   SimNodeOptions yaw;
   yaw.relative_yaw = 1.0;

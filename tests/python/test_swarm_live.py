@@ -182,11 +182,6 @@ def test_live_swarm_sigint_stops_every_process_and_nodes_drop_bad_messages(tmp_p
     assert live["log_input"]["invalid"] == {"ODOMETRY_J3": 3, "RANGE": 3, "SWARM_ESTIMATE": 3}
 
 
-def test_live_swarm_refuses_the_nmpc_and_the_pair_example():
-    for args in (["live", "--robots", 5, "--controller", "nmpc"],
-                 ["node", "controller", "--robots", 3, "--controller", "nmpc"]):
-        p = run(*args, check=False)
-        assert p.returncode == 2, (args, p.stderr)
-        assert "no controller but random plans a swarm" in p.stderr, p.stderr
+def test_live_swarm_refuses_the_pair_example():
     p = run("live", "--robots", 3, "--relative-yaw", 1.0, check=False)
     assert p.returncode == 2 and "--relative-yaw" in p.stderr, p.stderr

@@ -234,7 +234,6 @@ int run_live(const LiveCmdOptions& o) {
   install_stop_handlers();
   const LoadedConfig cfg = load_node_config(o.common);  // validates before anything starts
   const bool swarm = cfg.config.sim.robots > 2;
-  if (refuse_swarm_controller(cfg, o.controller)) return 2;
   if (swarm && o.relative_yaw) {
     log_line("obsloc: --relative-yaw is the pair's example; sim.robots > 2 is a swarm");
     return 2;

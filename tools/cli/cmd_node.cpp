@@ -118,7 +118,6 @@ int run_node_controller(const ControllerCmdOptions& o) {
   opt.failsafe_period_s = o.failsafe_period;
   opt.duration = positive_or_none(o.common.duration);
   opt.log = log_line;
-  if (refuse_swarm_controller(cfg, o.controller)) return 2;
   LcmBus bus(o.common.lcm_url);
   if (cfg.config.sim.robots > 2) {
     SwarmControllerNode node(bus, cfg, opt);

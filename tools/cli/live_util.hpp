@@ -55,15 +55,4 @@ inline void log_line(const std::string& s) {
   std::fflush(stderr);
 }
 
-// The swarm's live nodes plan with the random baseline only (the swarm NMPC runs in sim and
-// campaign): a usage error (exit 2) otherwise.
-inline bool refuse_swarm_controller(const LoadedConfig& cfg, const std::string& controller) {
-  if (cfg.config.sim.robots <= 2 || controller == "random") return false;
-  log_line(fmt::format("obsloc: --controller {}: sim.robots = {} is a swarm, and no controller but "
-                       "random plans a swarm over LCM yet (the swarm NMPC runs in obsloc sim and "
-                       "campaign)",
-                       controller, cfg.config.sim.robots));
-  return true;
-}
-
 }  // namespace obsloc::tools

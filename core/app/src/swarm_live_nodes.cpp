@@ -336,13 +336,9 @@ SwarmControllerNode::SwarmControllerNode(LcmBus& bus, const LoadedConfig& config
       config_(config),
       options_(options),
       robots_(swarm_size(config.config, "controller")),
+      controller_(std::make_unique<SwarmControllerRunner>(options.controller, config.config, robots_,
+                                                          options.seed)),
       failsafe_(options.estimate_timeout_s, options.failsafe_period_s) {
-  if (options.controller != "random") {
-    throw std::invalid_argument(fmt::format("sim.robots = {}: controller '{}' does not plan a swarm "
-                                            "yet; use random", robots_, options.controller));
-  }
-  controller_ = std::make_unique<SwarmRandomController>(config_.config.random, robots_,
-                                                        config_.config.trial.dt, options_.seed);
   subscriptions_.push_back(
       subscribe(bus_, channel::kSwarmEstimate, counts_, this, &SwarmControllerNode::on_estimate));
 }
@@ -351,8 +347,10 @@ SwarmControllerNode::SwarmControllerNode(LcmBus& bus, const LoadedConfig& config
 SwarmControllerNode::~SwarmControllerNode() { subscriptions_.clear(); }
 
 void SwarmControllerNode::on_estimate(const SwarmEstimateRecord& m, const std::string& channel) {
-  if (static_cast<int>(m.followers.size()) != robots_ - 1) {
-    ++counts_.invalid[channel];  // an estimate of another swarm
+  bool ours = static_cast<int>(m.followers.size()) == robots_ - 1;
+  for (std::size_t f = 0; ours && f < m.followers.size(); ++f) ours = m.followers[f].robot == static_cast<int>(f) + 1;
+  if (!ours) {
+    ++counts_.invalid[channel];  // an estimate of another swarm, or its followers out of order
     return;
   }
   const std::optional<std::int64_t> newest =
@@ -368,8 +366,8 @@ void SwarmControllerNode::on_estimate(const SwarmEstimateRecord& m, const std::s
       options_.log(fmt::format("controller: clock restarted ({:.3f} s -> {:.3f} s): new {}",
                                seconds_of(*newest), seconds_of(m.utime), options_.controller));
     }
-    controller_ = std::make_unique<SwarmRandomController>(config_.config.random, robots_,
-                                                          config_.config.trial.dt, options_.seed);
+    controller_ = std::make_unique<SwarmControllerRunner>(options_.controller, config_.config, robots_,
+                                                          options_.seed);
     last_utime_.reset();
   }
   ++counts_.received[channel];
@@ -380,9 +378,21 @@ void SwarmControllerNode::on_estimate(const SwarmEstimateRecord& m, const std::s
 
 void SwarmControllerNode::answer(const SwarmEstimateRecord& e) {
   const double dt = config_.config.trial.dt;
-  // The baseline's schedule is keyed on the step: a skipped step's draw is made on the next.
+  // The step and time as the trial's (k * dt on the grid): the baseline's schedule is keyed on
+  // the step (a skipped step's draw is made on the next), the NMPC's warm start moves by the
+  // steps elapsed.
   const std::int64_t k = std::llround(static_cast<double>(e.utime) / (dt * 1e6));
-  live::publish_counted(bus_, counts_, SwarmCommandRecord{e.utime, "random", controller_->command(k)});
+  const double t = step_utime(k, dt) == e.utime ? static_cast<double>(k) * dt : seconds_of(e.utime);
+  const std::vector<BodyVelocity>& u = controller_->command(e, k, t);
+  // The command first: the simulator waits for it, CONTROLLER_STATUS is for the record.
+  live::publish_counted(bus_, counts_, SwarmCommandRecord{e.utime, controller_->name(), u});
+  if (controller_->reports_status()) {
+    const ControllerStatus& s = controller_->status();
+    live::publish_counted(bus_, counts_, StatusRecord{e.utime, controller_->name(), s});
+    solve_ms_sum_ += s.solve_ms;
+    solve_ms_max_ = std::max(solve_ms_max_, s.solve_ms);
+    if (s.solve_ms > dt * 1e3) ++solves_over_dt_;
+  }
   ++answered_;
   last_utime_ = e.utime;
   if (failsafe_.answered() && options_.log) {
@@ -393,11 +403,13 @@ void SwarmControllerNode::answer(const SwarmEstimateRecord& e) {
 void SwarmControllerNode::publish_zero() {
   const std::int64_t u = last_utime_.value_or(0);
   live::publish_counted(bus_, counts_,
-                        SwarmCommandRecord{u, "random", std::vector<BodyVelocity>(index(robots_), BodyVelocity::Zero())});
+                        SwarmCommandRecord{u, controller_->name(),
+                                           std::vector<BodyVelocity>(index(robots_), BodyVelocity::Zero())});
   ControllerStatus s;
   s.termination = "FAILSAFE_NO_ESTIMATE";
   s.fallback = true;
-  live::publish_counted(bus_, counts_, StatusRecord{u, "random", s});
+  s.solver_failures = controller_->status().solver_failures;
+  live::publish_counted(bus_, counts_, StatusRecord{u, controller_->name(), s});
   ++failsafe_commands_;
 }
 
@@ -432,13 +444,19 @@ void SwarmControllerNode::run(const StopFlag& stop) {
 nlohmann::ordered_json SwarmControllerNode::report() const {
   nlohmann::ordered_json j;
   j["node"] = "controller";
-  j["controller"] = "random";
+  j["controller"] = controller_->name();
   j["robots"] = robots_;
   j["answered"] = answered_;
   j["superseded"] = superseded_;
   j["failsafe_episodes"] = failsafe_.episodes();
   j["failsafe_commands"] = failsafe_commands_;
   j["clock_resets"] = clock_resets_;
+  if (controller_->reports_status()) {
+    j["solver_failures"] = controller_->status().solver_failures;
+    j["solve_ms_mean"] = answered_ > 0 ? solve_ms_sum_ / static_cast<double>(answered_) : 0.0;
+    j["solve_ms_max"] = solve_ms_max_;
+    j["solves_over_dt"] = solves_over_dt_;
+  }
   j["counts"] = counts_.to_json();
   return j;
 }

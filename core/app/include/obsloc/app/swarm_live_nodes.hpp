@@ -1,17 +1,19 @@
 // The live system for a swarm (sim.robots M > 2, docs/live.md#a-swarm): the swarm simulator,
-// the swarm estimator and the swarm's random baseline as separate nodes on an io LcmBus,
-// the pair's nodes (live_nodes.hpp) for M robots. They take the pair nodes' options, clock
+// the swarm estimator and the swarm's controller (the random baseline or the swarm NMPC) as
+// separate nodes on an io LcmBus, the pair's nodes (live_nodes.hpp) for M robots. They take
+// the pair nodes' options, clock
 // and rules: the simulator owns the clock and flies the latest SWARM_COMMAND it holds; the
 // estimator closes a step when every robot's odometry and a range for its time are in, a
 // later message arrives or its wait runs out, holding a robot's last odometry when its own
 // did not come (counted); the controller answers the newest estimate and commands zero
 // velocity after an estimate timeout. With `lockstep` a live swarm run reproduces the
-// in-process swarm trial (swarm_trial.hpp) estimate for estimate.
+// in-process swarm trial (swarm_trial.hpp) estimate for estimate and command for command.
 //
 // Bad input never stops a node: what does not decode or is non-finite is dropped and counted
 // by the bus; a message for a robot or pair outside this swarm (odometry whose robot does not
-// match its channel, a range with a robot >= M, an estimate or command for another swarm size)
-// is counted as invalid by the node; an older one as stale.
+// match its channel, a range with a robot >= M, an estimate or command for another swarm size,
+// an estimate whose followers are not 1..M-1 in order) is counted as invalid by the node; an
+// older one as stale.
 #pragma once
 
 #include <cstdint>
@@ -25,7 +27,7 @@
 #include "obsloc/app/clock_jump_guard.hpp"
 #include "obsloc/app/failsafe_timer.hpp"
 #include "obsloc/app/live_nodes.hpp"
-#include "obsloc/control/swarm_random_controller.hpp"
+#include "obsloc/app/swarm_controller_runner.hpp"
 #include "obsloc/estimation/swarm_estimator.hpp"
 #include "obsloc/io/config.hpp"
 #include "obsloc/io/lcm_bus.hpp"
@@ -150,12 +152,14 @@ class SwarmEstimatorNode {
 // --- Controller --------------------------------------------------------------------------
 
 // Subscribes SWARM_ESTIMATE; publishes SWARM_COMMAND for the newest estimate (older ones still
-// queued are superseded, counted): the random baseline of every robot at the estimate's step
-// (its schedule catches up over steps it did not see by itself). After estimate_timeout_s
-// without an estimate it commands zero velocity to every robot (SWARM_COMMAND, and
-// CONTROLLER_STATUS with termination "FAILSAFE_NO_ESTIMATE") every failsafe_period_s until
-// estimates return. Only options.controller "random" plans a swarm (std::invalid_argument
-// otherwise).
+// queued are superseded, counted), from the swarm controller as the in-process swarm trial runs
+// it (SwarmControllerRunner: options.controller "random" or "nmpc", the configured task): the
+// random baseline of every robot at the estimate's step (its schedule catches up over steps it
+// did not see by itself), or the swarm NMPC at robot 0 on the estimate, which also publishes
+// CONTROLLER_STATUS (solve time, iterations, cost, f_O, violations) with every command. After
+// estimate_timeout_s without an estimate it commands zero velocity to every robot
+// (SWARM_COMMAND, and CONTROLLER_STATUS with termination "FAILSAFE_NO_ESTIMATE") every
+// failsafe_period_s until estimates return. Another controller name: std::invalid_argument.
 class SwarmControllerNode {
  public:
   SwarmControllerNode(LcmBus& bus, const LoadedConfig& config, const ControllerNodeOptions& options);
@@ -180,7 +184,7 @@ class SwarmControllerNode {
   LoadedConfig config_;
   ControllerNodeOptions options_;
   int robots_;
-  std::unique_ptr<SwarmRandomController> controller_;
+  std::unique_ptr<SwarmControllerRunner> controller_;
   std::optional<SwarmEstimateRecord> queued_;
   std::optional<std::int64_t> last_utime_;
   FailsafeTimer failsafe_;
@@ -190,6 +194,11 @@ class SwarmControllerNode {
   long superseded_ = 0;
   long failsafe_commands_ = 0;
   long clock_resets_ = 0;
+  // The NMPC's solves: their total and longest time, and how many took longer than trial.dt
+  // (at --speed 1 such a solve cannot answer before the next step).
+  double solve_ms_sum_ = 0.0;
+  double solve_ms_max_ = 0.0;
+  long solves_over_dt_ = 0;
 };
 
 }  // namespace obsloc
