@@ -22,8 +22,9 @@ needs_netns = pytest.mark.skipif(NETNS_REASON is not None, reason=NETNS_REASON o
 ODOMETRY = ["ODOMETRY_I", "ODOMETRY_J", "ODOMETRY_J2", "ODOMETRY_J3"]
 
 
-def read_swarm_log(path):
-    """{channel: [decoded message, ...]} of a swarm's LCM log, with the generated Python types."""
+def read_swarm_log(path, every_channel=False):
+    """{channel: [decoded message, ...]} of a swarm's LCM log, with the generated Python types;
+    every_channel: a channel without a type (but LCM's own LCM_SELF_TEST) fails the test."""
     import sys
     if str(TYPES) not in sys.path:
         sys.path.insert(0, str(TYPES))
@@ -40,7 +41,13 @@ def read_swarm_log(path):
         t = types.get(ev.channel)
         if t is not None:
             out.setdefault(ev.channel, []).append(t.decode(ev.data))
+        else:
+            assert not every_channel or ev.channel == "LCM_SELF_TEST", f"no decoder for {ev.channel}"
     return out
+
+
+def wrapped(a):
+    return abs((a + math.pi) % (2 * math.pi) - math.pi)
 
 
 @needs_netns
@@ -99,26 +106,111 @@ def test_live_swarm_of_four_converges_logs_every_channel_and_replays(tmp_path):
 
 
 @needs_netns
-def test_live_swarm_lockstep_reproduces_sim(tmp_path):
+@pytest.mark.parametrize("controller", ["random", "nmpc"])
+def test_live_swarm_lockstep_reproduces_sim(tmp_path, controller):
     run("sim", "--robots", 3, "--swarm-estimator", "star", "--range-pairs", "star", "--seed", 4,
-        "--duration", 3, "--log", tmp_path / "sim.lcm", cwd=tmp_path)
+        "--duration", 3, "--controller", controller, "--log", tmp_path / "sim.lcm", cwd=tmp_path)
     p = in_netns(f"""
         {OBSLOC} live --robots 3 --swarm-estimator star --range-pairs star --duration 3 \\
-            --speed 10 --lockstep --range-wait-ms 50 --seed 4 --log live.lcm
+            --speed 10 --lockstep --range-wait-ms 50 --seed 4 --controller {controller} \\
+            --log live.lcm
         """, tmp_path)
     assert p.returncode == 0, p.stderr
     nodes = by_node(p.stdout)
     assert nodes["sim"]["lockstep_timeouts"] == 0
     assert nodes["sim"]["steps_with_old_command"] == 0
     assert nodes["estimator"]["estimator"] == "star"
-    ref = {m.utime: m for m in read_swarm_log(tmp_path / "sim.lcm")["SWARM_ESTIMATE"]}
-    live = read_swarm_log(tmp_path / "live.lcm")["SWARM_ESTIMATE"]
+    assert nodes["controller"]["controller"] == controller
+    sim_log, live_log = read_swarm_log(tmp_path / "sim.lcm"), read_swarm_log(tmp_path / "live.lcm")
+    ref = {m.utime: m for m in sim_log["SWARM_ESTIMATE"]}
+    live = live_log["SWARM_ESTIMATE"]
     assert len(ref) == 301
     assert len(live) >= 0.95 * len(ref)  # lcm-logger may lose a few under load
     for m in live:
         r = ref[m.utime]
         assert (m.x, m.y, m.psi, m.hypotheses, m.covariance) == \
             (r.x, r.y, r.psi, r.hypotheses, r.covariance), m.utime
+    # Command for command (and the NMPC's reports, but their solve times).
+    ref_cmd = {m.utime: m for m in sim_log["SWARM_COMMAND"]}
+    assert len(ref_cmd) == 300 and len(live_log["SWARM_COMMAND"]) >= 0.95 * 300
+    for m in live_log["SWARM_COMMAND"]:
+        assert (m.controller, m.velocity) == (controller, ref_cmd[m.utime].velocity), m.utime
+    if controller == "random":
+        assert "CONTROLLER_STATUS" not in sim_log and "CONTROLLER_STATUS" not in live_log
+        return
+    ref_status = {m.utime: m for m in sim_log["CONTROLLER_STATUS"]}
+    assert len(ref_status) == 300 and len(live_log["CONTROLLER_STATUS"]) >= 0.95 * 300
+    fields = ("controller", "iterations", "cost", "cost_observability", "f_O", "termination",
+              "fallback", "solver_failures", "max_violation_d_safe")
+    for m in live_log["CONTROLLER_STATUS"]:
+        r = ref_status[m.utime]
+        assert [getattr(m, f) for f in fields] == [getattr(r, f) for f in fields], m.utime
+
+
+@needs_netns
+def test_live_swarm_nmpc_converges_keeps_d_safe_and_reports_every_solve(tmp_path):
+    """`obsloc live --robots 3 --controller nmpc`: the swarm NMPC flies the swarm over LCM."""
+    p = in_netns(f"""
+        {OBSLOC} live --robots 3 --controller nmpc --duration 8 --speed 4 --seed 1 --log live.lcm
+        """, tmp_path)
+    assert p.returncode == 0, p.stderr
+    nodes = by_node(p.stdout)
+    live, sim, est, ctl = nodes["live"], nodes["sim"], nodes["estimator"], nodes["controller"]
+    assert all(v == "exit 0" for v in live["exits"].values()), live["exits"]
+    assert live["controller"] == ctl["controller"] == "nmpc" and live["robots"] == 3
+    assert sim["steps"] == 800 and sim["speed_achieved"] > 3.0, sim
+    for n in (sim, est, ctl):
+        assert n["counts"]["malformed"] == {} and n["counts"]["invalid"] == {}, n
+    # The controller answered (the newest of what queued meanwhile), never fell back to zero.
+    assert ctl["answered"] >= 200 and ctl["answered"] + ctl["superseded"] >= 780, ctl
+    assert ctl["failsafe_commands"] == 0 and ctl["solver_failures"] == 0, ctl
+    assert ctl["counts"]["published"]["CONTROLLER_STATUS"] == ctl["answered"]
+    assert 0.0 < ctl["solve_ms_mean"] <= ctl["solve_ms_max"] < 50.0, ctl
+
+    # Every channel of the recording decodes with the generated types.
+    log = read_swarm_log(tmp_path / "live.lcm", every_channel=True)
+    assert set(log) == {"TRIAL_META", "ODOMETRY_I", "ODOMETRY_J", "ODOMETRY_J2", "RANGE",
+                        "SWARM_GROUND_TRUTH", "SWARM_ESTIMATE", "SWARM_COMMAND",
+                        "CONTROLLER_STATUS"}, set(log)
+    assert log["TRIAL_META"][0].controller == "nmpc"
+    # The commands come from the NMPC: each with its solver report at the estimate's time.
+    cmds, status = log["SWARM_COMMAND"], log["CONTROLLER_STATUS"]
+    assert len(cmds) >= 0.95 * ctl["answered"] and len(status) >= 0.95 * ctl["answered"]
+    assert all(c.controller == "nmpc" and c.robots == 3 for c in cmds)
+    # (lcm-logger may lose a few messages under load)
+    assert len({s.utime for s in status} & {c.utime for c in cmds}) >= 0.9 * len(cmds)
+    answered = {s.utime for s in status} & {e.utime for e in log["SWARM_ESTIMATE"]}
+    assert len(answered) >= 0.9 * len(status)  # each answers an estimate, at its time
+    for s in status:
+        assert s.controller == "nmpc" and s.termination != "FAILSAFE_NO_ESTIMATE", s.termination
+        assert s.solve_ms > 0.0 and s.iterations >= 1 and not s.fallback
+    # 8e: every commanded velocity within the NMPC's box (nmpc.v_max 2 m/s), yaw rates zero.
+    assert all(abs(v) <= 2.0 + 1e-9 for c in cmds for row in c.velocity for v in row[:2])
+    assert all(row[2] == 0.0 for c in cmds for row in c.velocity)
+
+    # Every follower converged: its error at the end far below its error at the start.
+    truth = {m.utime: m for m in log["SWARM_GROUND_TRUTH"]}
+    with_truth = [e for e in log["SWARM_ESTIMATE"] if e.utime in truth]
+    first, last = with_truth[0], with_truth[-1]
+    assert first.utime == 0 and last.utime >= 7_900_000
+
+    def error(e, k):
+        t = truth[e.utime]
+        return math.hypot(e.x[k] - t.x[k], e.y[k] - t.y[k]), wrapped(e.psi[k] - t.psi[k])
+
+    for k in range(2):
+        p0, _ = error(first, k)
+        p1, y1 = error(last, k)
+        assert p1 < 0.25 and y1 < 0.1, (k, p1, y1)
+        assert p1 < 0.2 * p0, (k, p0, p1)
+    assert live["metrics"]["converged"] is True
+    assert live["final"]["position_error"] < 0.25
+    # 8d in truth: no two robots closer than d_safe (0.1 m) at any step of the flight.
+    closest = min(math.hypot(a[0] - b[0], a[1] - b[1])
+                  for m in log["SWARM_GROUND_TRUTH"]
+                  for i, a in enumerate(m.pose) for b in m.pose[i + 1:])
+    assert closest >= 0.1, closest
+    assert live["metrics"]["min_distance"] >= closest - 1e-12  # (over the steps with an estimate)
 
 
 @needs_netns
