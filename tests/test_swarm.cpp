@@ -301,6 +301,72 @@ TEST(Swarm, ReplayOfALogEqualsTheInProcessTrial) {
   }
 }
 
+// The what-if controller of a swarm replay runs as the trial runs it: over an NMPC trial's log
+// (and a random one's) it commands at every sample what the trial commanded there (the trial
+// does not command at its final estimate; the what-if does), with a solver report for each
+// NMPC command; an unknown controller is refused.
+TEST(Swarm, ReplayWhatIfCommandsWhatTheTrialCommanded) {
+  for (const char* controller : {"nmpc", "random"}) {
+    const LoadedConfig cfg = swarm_config(3, "all", "joint", 2.0);
+    TrialSpec spec;
+    spec.controller = controller;
+    spec.seed = 7;
+    spec.log_path = testing::TempDir() + "swarm_whatif_trial_" + controller + ".lcmlog";
+    run_swarm_trial(cfg, spec);
+    const SwarmFlightLog log = read_swarm_lcm_log(spec.log_path);
+    SwarmReplayOptions options;
+    options.whatif_controller = controller;
+    options.seed = 99;  // unused: the log's TRIAL_META has the trial's seed
+    const std::string replayed = testing::TempDir() + "swarm_whatif_replay_" + controller + ".lcmlog";
+    const SwarmReplayOutput out = run_swarm_replay(log, cfg, replayed, options);
+
+    std::map<std::string, std::vector<std::vector<std::uint8_t>>> trial_log, replay_log;
+    for (auto* m : {&trial_log, &replay_log}) {
+      EventLogReader reader(m == &trial_log ? spec.log_path : replayed);
+      EventLogEvent ev;
+      while (reader.next(ev)) (*m)[ev.channel].push_back(ev.data);
+    }
+    auto commands = [](const std::vector<std::vector<std::uint8_t>>& raw) {
+      std::vector<SwarmCommandRecord> v;
+      for (const auto& b : raw) {
+        swarm_command_t m;
+        EXPECT_TRUE(decode_message(b.data(), b.size(), m));
+        v.push_back(to_record(m));
+      }
+      return v;
+    };
+    const auto flown = commands(trial_log[channel::kSwarmCommand]);
+    const auto whatif = commands(replay_log[channel::kWhatIfSwarmCommand]);
+    ASSERT_EQ(flown.size(), 200u) << controller;
+    ASSERT_EQ(whatif.size(), 201u) << controller;  // one per sample
+    for (std::size_t k = 0; k < flown.size(); ++k) {
+      ASSERT_EQ(whatif[k].utime, flown[k].utime) << controller << " " << k;
+      ASSERT_EQ(whatif[k].velocity, flown[k].velocity) << controller << " step " << k;
+      ASSERT_EQ(whatif[k].controller, controller);
+    }
+    EXPECT_EQ(replay_log.count(channel::kSwarmCommand), 0u);  // the flown ones are not copied
+    const auto& w = out.report["whatif"];
+    EXPECT_EQ(w["commands"].get<long>(), 201);
+    EXPECT_EQ(w["seed"]["value"].get<std::uint64_t>(), 7u);
+    if (std::string(controller) == "nmpc") {
+      ASSERT_EQ(replay_log[channel::kWhatIfControllerStatus].size(), 201u);
+      controller_status_t last;
+      const auto& b = replay_log[channel::kWhatIfControllerStatus].back();
+      ASSERT_TRUE(decode_message(b.data(), b.size(), last));
+      EXPECT_GT(last.iterations, 0);
+      EXPECT_EQ(w["solve_ms"]["count"].get<long>(), 201);
+      EXPECT_GT(w["solve_ms"]["max"].get<double>(), 0.0);
+    } else {
+      EXPECT_EQ(replay_log.count(channel::kWhatIfControllerStatus), 0u);
+    }
+  }
+  SwarmReplayOptions pid;
+  pid.whatif_controller = "pid";
+  EXPECT_THROW(run_swarm_replay(read_swarm_lcm_log(testing::TempDir() + "swarm_whatif_trial_nmpc.lcmlog"),
+                                swarm_config(3, "all", "joint", 2.0), "", pid),
+               std::invalid_argument);
+}
+
 // Over fixed seeds, with every pair sharing the slots: the joint estimator, which fuses the
 // follower-follower ranges, converges in at least as many trials as independent star
 // filters (which cannot use them), faster on average, and is more accurate.

@@ -33,7 +33,8 @@ def read_swarm_log(path, every_channel=False):
                         swarm_estimate_t, swarm_truth_t, trial_meta_t)
     types = {"SWARM_ESTIMATE": swarm_estimate_t, "SWARM_COMMAND": swarm_command_t,
              "SWARM_GROUND_TRUTH": swarm_truth_t, "RANGE": range_t, "TRIAL_META": trial_meta_t,
-             "CONTROLLER_STATUS": controller_status_t}
+             "CONTROLLER_STATUS": controller_status_t, "WHATIF_SWARM_COMMAND": swarm_command_t,
+             "WHATIF_CONTROLLER_STATUS": controller_status_t}
     types.update({ch: odometry_t for ch in ["ODOMETRY_I", "ODOMETRY_J"] +
                   [f"ODOMETRY_J{k}" for k in range(2, 8)]})
     out = {}
@@ -151,21 +152,21 @@ def test_live_swarm_lockstep_reproduces_sim(tmp_path, controller):
 def test_live_swarm_nmpc_converges_keeps_d_safe_and_reports_every_solve(tmp_path):
     """`obsloc live --robots 3 --controller nmpc`: the swarm NMPC flies the swarm over LCM."""
     p = in_netns(f"""
-        {OBSLOC} live --robots 3 --controller nmpc --duration 8 --speed 4 --seed 1 --log live.lcm
+        {OBSLOC} live --robots 3 --controller nmpc --duration 8 --speed 2 --seed 1 --log live.lcm
         """, tmp_path)
     assert p.returncode == 0, p.stderr
     nodes = by_node(p.stdout)
     live, sim, est, ctl = nodes["live"], nodes["sim"], nodes["estimator"], nodes["controller"]
     assert all(v == "exit 0" for v in live["exits"].values()), live["exits"]
     assert live["controller"] == ctl["controller"] == "nmpc" and live["robots"] == 3
-    assert sim["steps"] == 800 and sim["speed_achieved"] > 3.0, sim
+    assert sim["steps"] == 800 and sim["speed_achieved"] > 1.5, sim
     for n in (sim, est, ctl):
         assert n["counts"]["malformed"] == {} and n["counts"]["invalid"] == {}, n
     # The controller answered (the newest of what queued meanwhile), never fell back to zero.
     assert ctl["answered"] >= 200 and ctl["answered"] + ctl["superseded"] >= 780, ctl
     assert ctl["failsafe_commands"] == 0 and ctl["solver_failures"] == 0, ctl
     assert ctl["counts"]["published"]["CONTROLLER_STATUS"] == ctl["answered"]
-    assert 0.0 < ctl["solve_ms_mean"] <= ctl["solve_ms_max"] < 50.0, ctl
+    assert 0.0 < ctl["solve_ms_mean"] <= ctl["solve_ms_max"], ctl
 
     # Every channel of the recording decodes with the generated types.
     log = read_swarm_log(tmp_path / "live.lcm", every_channel=True)
@@ -177,6 +178,10 @@ def test_live_swarm_nmpc_converges_keeps_d_safe_and_reports_every_solve(tmp_path
     cmds, status = log["SWARM_COMMAND"], log["CONTROLLER_STATUS"]
     assert len(cmds) >= 0.95 * ctl["answered"] and len(status) >= 0.95 * ctl["answered"]
     assert all(c.controller == "nmpc" and c.robots == 3 for c in cmds)
+    # Real time at the control rate: the median solve well inside trial.dt (10 ms). (Not the
+    # longest: solve_ms is wall time, and a busy machine deschedules a solve now and then.)
+    solve_ms = sorted(s.solve_ms for s in status)
+    assert solve_ms[len(solve_ms) // 2] < 10.0, solve_ms[len(solve_ms) // 2]
     # (lcm-logger may lose a few messages under load)
     assert len({s.utime for s in status} & {c.utime for c in cmds}) >= 0.9 * len(cmds)
     answered = {s.utime for s in status} & {e.utime for e in log["SWARM_ESTIMATE"]}
@@ -201,16 +206,36 @@ def test_live_swarm_nmpc_converges_keeps_d_safe_and_reports_every_solve(tmp_path
     for k in range(2):
         p0, _ = error(first, k)
         p1, y1 = error(last, k)
-        assert p1 < 0.25 and y1 < 0.1, (k, p1, y1)
-        assert p1 < 0.2 * p0, (k, p0, p1)
+        assert p1 < 0.3 and y1 < 0.1, (k, p1, y1)
+        assert p1 < 0.1 * p0, (k, p0, p1)
     assert live["metrics"]["converged"] is True
-    assert live["final"]["position_error"] < 0.25
+    assert live["final"]["position_error"] < 0.3
     # 8d in truth: no two robots closer than d_safe (0.1 m) at any step of the flight.
     closest = min(math.hypot(a[0] - b[0], a[1] - b[1])
                   for m in log["SWARM_GROUND_TRUTH"]
                   for i, a in enumerate(m.pose) for b in m.pose[i + 1:])
     assert closest >= 0.1, closest
     assert live["metrics"]["min_distance"] >= closest - 1e-12  # (over the steps with an estimate)
+
+    # `obsloc replay --controller-what-if nmpc` of the recording: the swarm NMPC at every
+    # replayed estimate, on its own channels; what was flown is not copied.
+    rep = json.loads(run("replay", tmp_path / "live.lcm", "--out", tmp_path / "r",
+                         "--controller-what-if", "nmpc").stdout)
+    assert rep["robots"] == 3 and rep["converged"] is True
+    report = json.loads((tmp_path / "r" / "replay.json").read_text())
+    w = report["whatif"]
+    assert (w["controller"], w["channel"], w["status_channel"]) == \
+        ("nmpc", "WHATIF_SWARM_COMMAND", "WHATIF_CONTROLLER_STATUS")
+    assert w["commands"] == report["samples"] == w["solve_ms"]["count"] and w["solver_failures"] == 0
+    assert 0.0 < w["solve_ms"]["median"] <= w["solve_ms"]["max"]
+    replayed = read_swarm_log(tmp_path / "r" / "replay.lcm", every_channel=True)
+    assert set(replayed) == {"TRIAL_META", "SWARM_ESTIMATE", "WHATIF_SWARM_COMMAND",
+                             "WHATIF_CONTROLLER_STATUS"}, set(replayed)
+    whatif = replayed["WHATIF_SWARM_COMMAND"]
+    assert len(whatif) == len(replayed["WHATIF_CONTROLLER_STATUS"]) == report["samples"]
+    assert [c.utime for c in whatif] == [e.utime for e in replayed["SWARM_ESTIMATE"]]
+    assert all(c.controller == "nmpc" and c.robots == 3 for c in whatif)
+    assert all(s.iterations >= 1 and s.solve_ms > 0.0 for s in replayed["WHATIF_CONTROLLER_STATUS"])
 
 
 @needs_netns

@@ -74,15 +74,15 @@ LoadedConfig swarm_csv_config(const SwarmFlightLog& log, const std::optional<std
 // A swarm's recording (sim.robots > 2), an LCM log or a swarm CSV: the swarm estimator over it.
 int run_swarm_replay_cmd(const ReplayCmdOptions& o, const SwarmFlightLog& log, const LoadedConfig& cfg,
                          const std::string& config_source) {
-  if (!o.whatif.empty()) {
-    throw std::invalid_argument("--controller-what-if: no controller plans a swarm yet");
-  }
   namespace fs = std::filesystem;
   const fs::path dir = o.out.empty() ? fs::path("replay-" + fs::path(o.file).filename().string())
                                      : fs::path(o.out);
   fs::create_directories(dir);
   const std::string log_path = (dir / "replay.lcm").string();
-  SwarmReplayOutput r = run_swarm_replay(log, cfg, log_path);
+  SwarmReplayOptions ro;
+  ro.whatif_controller = o.whatif;
+  ro.seed = o.seed;
+  SwarmReplayOutput r = run_swarm_replay(log, cfg, log_path, ro);
   r.report["config"] = config_source;
   r.report["log"] = log_path;
   report_plausibility(plausibility_input(log), cfg.config.ekf.range_std, r.report);

@@ -17,6 +17,7 @@
 #include "obsloc/io/channels.hpp"
 #include "obsloc/io/message_sink.hpp"
 #include "obsloc/io/records.hpp"
+#include "solve_summary.hpp"
 
 namespace obsloc {
 namespace {
@@ -30,18 +31,6 @@ std::vector<std::int64_t> sample_utimes(const FlightLog& log) {
   for (const auto& s : log.samples) u.push_back(s.utime);
   return u;
 }
-
-struct SolveSummary {
-  std::vector<double> ms;
-  nlohmann::ordered_json to_json() const {
-    nlohmann::ordered_json j;
-    j["count"] = ms.size();
-    j["median"] = percentile(ms, 0.5);
-    j["p99"] = percentile(ms, 0.99);
-    j["max"] = ms.empty() ? 0.0 : *std::max_element(ms.begin(), ms.end());
-    return j;
-  }
-};
 
 // estimates.csv's row of a sample (recording_metrics.hpp sets the truth, error and NEES).
 EstimateRow estimate_row(double t, const EstimateRecord& e, const std::optional<double>& range,

@@ -3,21 +3,25 @@
 
 #include <algorithm>
 #include <chrono>
-#include <map>
 #include <cmath>
+#include <map>
+#include <memory>
 #include <stdexcept>
 
 #include "obsloc/app/run_meta.hpp"
 #include "obsloc/app/sample_clock.hpp"
+#include "obsloc/app/swarm_controller_runner.hpp"
 #include "obsloc/app/swarm_tally.hpp"
 #include "obsloc/estimation/joint_swarm_estimator.hpp"
+#include "obsloc/io/channels.hpp"
 #include "obsloc/io/message_sink.hpp"
+#include "solve_summary.hpp"
 #include "swarm_prediction.hpp"
 
 namespace obsloc {
 
 SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig& loaded,
-                                   const std::string& log_path) {
+                                   const std::string& log_path, const SwarmReplayOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
   const Config& cfg = loaded.config;
   const int M = log.robots;
@@ -27,6 +31,11 @@ SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig
   }
   const double dt = cfg.trial.dt;
   const auto estimator = make_swarm_estimator(cfg.estimator.swarm, M, cfg.estimator, cfg.ekf);
+  const std::uint64_t seed = log.meta ? static_cast<std::uint64_t>(log.meta->seed) : options.seed;
+  std::unique_ptr<SwarmControllerRunner> whatif;
+  if (!options.whatif_controller.empty()) {
+    whatif = std::make_unique<SwarmControllerRunner>(options.whatif_controller, cfg, M, seed);
+  }
   MessageSink sink(log_path, "");
   const std::int64_t utime0 = log.samples.empty() ? 0 : log.samples.front().utime;
   sink.write(run_meta(log.meta ? log.meta->controller : "replay",
@@ -41,6 +50,8 @@ SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig
   std::vector<BodyVelocity> velocity(static_cast<std::size_t>(M), BodyVelocity::Zero());
   std::vector<double> height(static_cast<std::size_t>(M), 0.0);
   long ranges = 0, substeps = 0;
+  SolveSummary whatif_solve;
+  long whatif_commands = 0;
   for (std::size_t n = 0; n < log.samples.size(); ++n) {
     const SwarmFlightSample& s = log.samples[n];
     for (std::size_t r = 0; r < s.odometry.size(); ++r) {
@@ -73,6 +84,16 @@ SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig
     }
     out.estimates.push_back(swarm_estimate_record(s.utime, *estimator));
     sink.write(out.estimates.back());
+    if (whatif) {
+      const std::int64_t step = clock.on_grid() ? clock.step(s.utime) : static_cast<std::int64_t>(n);
+      const std::vector<BodyVelocity>& u = whatif->command(out.estimates.back(), step, clock.time(s.utime));
+      sink.write(SwarmCommandRecord{s.utime, whatif->name(), u}, channel::kWhatIfSwarmCommand);
+      if (whatif->reports_status()) {
+        sink.write(StatusRecord{s.utime, whatif->name(), whatif->status()}, channel::kWhatIfControllerStatus);
+        whatif_solve.ms.push_back(whatif->status().solve_ms);
+      }
+      ++whatif_commands;
+    }
     const bool truth = s.truth && static_cast<int>(s.truth->relative.size()) == M - 1;
     for (int k = 1; k < M; ++k) {
       EstimateRow& row = out.rows[first_row + static_cast<std::size_t>(k - 1)];
@@ -134,6 +155,19 @@ SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig
                            {"yaw_threshold", cfg.metrics.yaw_threshold},
                            {"last_window", cfg.metrics.last_window}};
   rep["recording"] = rec;
+  if (whatif) {
+    nlohmann::ordered_json w;
+    w["controller"] = whatif->name();
+    w["channel"] = channel::kWhatIfSwarmCommand;
+    w["commands"] = whatif_commands;
+    w["seed"] = {{"value", seed}, {"from", log.meta ? "TRIAL_META" : "--seed (the recording has none)"}};
+    if (whatif->reports_status()) {
+      w["status_channel"] = channel::kWhatIfControllerStatus;
+      w["solver_failures"] = whatif->status().solver_failures;
+      w["solve_ms"] = whatif_solve.to_json();
+    }
+    rep["whatif"] = w;
+  }
   rep["wall_s"] = wall_s;
   return out;
 }

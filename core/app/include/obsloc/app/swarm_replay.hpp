@@ -1,8 +1,12 @@
 // Replay of a swarm's recording (sim.robots > 2): the swarm estimator over every robot's
 // logged odometry and ranges, writing a log of its estimates (SWARM_ESTIMATE) and, when the
-// recording has SWARM_GROUND_TRUTH, the metrics of `obsloc sim --robots M --json`.
+// recording has SWARM_GROUND_TRUTH, the metrics of `obsloc sim --robots M --json`. Optionally
+// a what-if swarm controller (the random baseline or the swarm NMPC, run as the trial runs
+// it) says what it would have commanded at each replayed estimate (WHATIF_SWARM_COMMAND,
+// WHATIF_CONTROLLER_STATUS).
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -16,6 +20,11 @@
 
 namespace obsloc {
 
+struct SwarmReplayOptions {
+  std::string whatif_controller;  // "" for none, else "nmpc" or "random"
+  std::uint64_t seed = 1;         // the what-if random baseline's seed (TRIAL_META's if any)
+};
+
 struct SwarmReplayOutput {
   std::vector<SwarmEstimateRecord> estimates;  // one per sample
   // estimates.csv: per sample one row per follower (1..M-1); a row's range is the 0-k range
@@ -28,10 +37,14 @@ struct SwarmReplayOutput {
 
 // Each sample predicts from the previous one with every robot's velocities (a robot without
 // odometry there holds its last; sub-steps of at most trial.dt), then fuses its ranges in log
-// order. `config` must have sim.robots equal to the log's robot count. Throws
-// std::invalid_argument for a mismatch, std::runtime_error on I/O failure.
+// order. `config` must have sim.robots equal to the log's robot count. The what-if controller
+// answers every sample's estimate at the sample's step on the trial.dt grid (its number when
+// the times are irregular) and time, with the configured task: over an in-process trial's log
+// it commands what the trial commanded. Throws std::invalid_argument for a mismatch or an
+// unknown controller, std::runtime_error on I/O failure.
 SwarmReplayOutput run_swarm_replay(const SwarmFlightLog& log, const LoadedConfig& config,
-                                   const std::string& log_path);
+                                   const std::string& log_path,
+                                   const SwarmReplayOptions& options = {});
 
 // The metrics of `obsloc sim --robots M --json` from a recording's own SWARM_ESTIMATE messages
 // against its SWARM_GROUND_TRUTH at the same utime (times as SampleClock gives them; an

@@ -24,6 +24,9 @@ inline constexpr const char* kWhatIfControllerStatus = "WHATIF_CONTROLLER_STATUS
 inline constexpr const char* kSwarmEstimate = "SWARM_ESTIMATE";
 inline constexpr const char* kSwarmGroundTruth = "SWARM_GROUND_TRUTH";
 inline constexpr const char* kSwarmCommand = "SWARM_COMMAND";
+// Replay's what-if controller on a swarm recording: every robot's velocity it would have
+// commanded (its reports go to WHATIF_CONTROLLER_STATUS, as the pair's).
+inline constexpr const char* kWhatIfSwarmCommand = "WHATIF_SWARM_COMMAND";
 
 // Robot r's odometry channel: ODOMETRY_I (r = 0), ODOMETRY_J (1), ODOMETRY_J<r> (r >= 2).
 std::string odometry(int robot);
