@@ -16,6 +16,7 @@
 
 #include "live_commands.hpp"
 #include "live_util.hpp"
+#include "self_exe.hpp"
 #include "obsloc/model/angles.hpp"
 #include "obsloc/io/channels.hpp"
 #include "obsloc/io/flight_log.hpp"
@@ -41,14 +42,6 @@ struct Child {
   bool signalled_by_us = false;
   bool reported = false;
 };
-
-std::string self_exe() {
-  char buf[4096];
-  const ssize_t n = readlink("/proc/self/exe", buf, sizeof(buf) - 1);
-  if (n <= 0) throw std::runtime_error("cannot find this executable (/proc/self/exe)");
-  buf[n] = '\0';
-  return buf;
-}
 
 bool executable(const std::string& path) { return access(path.c_str(), X_OK) == 0; }
 
