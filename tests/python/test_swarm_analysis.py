@@ -72,7 +72,14 @@ def data(tmp_path_factory):
          "--robots", M, "--config", cfg, "--jobs", 2)
     one = root / "one.lcmlog"
     p = _run("sim", "--robots", M, "--seed", 5, "--duration", DURATION, "--log", one, "--json")
-    return {"root": root, "campaign": camp, "one": one, "one_json": json.loads(p.stdout)}
+    # The formation task, its circle starting inside the run: the slot-tracking figures.
+    form_cfg = root / "formation.yaml"
+    form_cfg.write_text(f"trial:\n  duration: {DURATION}\ntask:\n  scenario: formation\n"
+                        f"  circle_start: {DURATION / 2}\n")
+    form = root / "formation.lcmlog"
+    q = _run("sim", "--robots", M, "--seed", 5, "--config", form_cfg, "--log", form, "--json")
+    return {"root": root, "campaign": camp, "one": one, "one_json": json.loads(p.stdout),
+            "formation": form, "formation_json": json.loads(q.stdout)}
 
 
 @pytest.fixture(scope="module")
@@ -122,6 +129,20 @@ def test_single_log_metrics_equal_sim_json(data):
     assert set(ref) - set(row) == NOT_IN_LOGS
     for key in set(ref) - NOT_IN_LOGS:
         _close(row[key], ref[key], key)
+
+
+def test_formation_tracking_from_the_log_equals_sim_json(data):
+    log = S.read_swarm_log(data["formation"])
+    row = SM.trial_row(log, SM.params_of(log)[0])
+    ref = report._flatten(data["formation_json"])
+    keys = [k for k in ref if "tracking" in k]
+    assert len(keys) == 3 + (M - 1)
+    assert ref["tracking_rmse_last5"] is not None and ref["tracking_rmse_last5"] > 0.0
+    for key in keys:
+        _close(row[key], ref[key], key)
+    # Without the task: none, in both.
+    plain = report._flatten(data["one_json"])
+    assert all(plain[k] is None for k in plain if "tracking" in k)
 
 
 def test_aggregate_rules():

@@ -9,6 +9,11 @@ core/app/src/swarm_trial.cpp and core/app/src/campaign.cpp compute them.
   follower's (None unless all converged); rmse_pooled per axis = sqrt(mean over followers
   of rmse^2); nees_mean = mean over followers; min_distance = the closest any two robots
   came (horizontal); ranges = RANGE messages;
+- the formation task (task.scenario formation): each follower's true distance to its slot (the
+  reference of task.formation, then of the circle from task.circle_start on, turned by
+  2 pi (k - 1) / (M - 1) about robot 0): per follower its RMSE over the last window, per trial
+  the RMSE from t_conv_slowest on (None unless all converged) and the RMSE and largest over the
+  last window (``tracking_*``; None without the task);
 - per set-up: campaign.json's swarm aggregates (aggregate_swarm) and, beyond them, the
   same per follower.
 
@@ -95,6 +100,46 @@ def min_distance(log: SwarmLog) -> Optional[float]:
     return best
 
 
+def slot_reference(task: Dict[str, Any], k: int, robots: int, t: np.ndarray) -> np.ndarray:
+    """Follower k's slot at times t (n x 2), as control/src/task.cpp: the formation point,
+    from circle_start on the circle [r cos t, r sin t], turned by 2 pi (k - 1) / (M - 1)."""
+    fx, fy = (float(v) for v in task.get("formation", [1.0, 1.0]))
+    r = float(task.get("circle_radius", 2.0))
+    circle = t >= float(task.get("circle_start", 15.0))
+    p = np.where(circle[:, None], np.column_stack([r * np.cos(t), r * np.sin(t)]),
+                 np.array([fx, fy])[None, :])
+    a = 2.0 * math.pi * (k - 1) / (robots - 1)
+    if a == 0.0:
+        return p
+    c, s = math.cos(a), math.sin(a)
+    return np.column_stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1]])
+
+
+def tracking(log: SwarmLog, params: MetricsParams,
+             t_conv_slowest: Optional[float]) -> Optional[Dict[str, Any]]:
+    """The formation figures of a log with truth: {'followers': {k: rmse over the last
+    window}, 'rmse_after_convergence', 'rmse_last5', 'max_last5'}; None when the log's task
+    is not the formation."""
+    task = log.cfg("task")
+    if not isinstance(task, dict) or task.get("scenario") != "formation" or not log.has_truth:
+        return None
+    per, after, last = {}, [], []
+    for i, k in enumerate(log.followers):
+        f = log.follower(k)
+        d2 = np.sum((log.truth_rel[:, i, :2] - slot_reference(task, k, log.robots, f.t)) ** 2, axis=1)
+        window = f.t > f.t[-1] - params.last_window
+        per[k] = math.sqrt(float(np.mean(d2[window]))) if window.any() else None
+        last.append(d2[window])
+        if t_conv_slowest is not None:
+            after.append(d2[f.t >= t_conv_slowest])
+    last_all = np.concatenate(last) if last else np.zeros(0)
+    after_all = np.concatenate(after) if after else np.zeros(0)
+    return {"followers": per,
+            "rmse_after_convergence": math.sqrt(float(np.mean(after_all))) if after_all.size else None,
+            "rmse_last5": math.sqrt(float(np.mean(last_all))) if last_all.size else None,
+            "max_last5": math.sqrt(float(np.max(last_all))) if last_all.size else None}
+
+
 def trial_row(log: SwarmLog, params: MetricsParams) -> Dict[str, Any]:
     """The flattened ``sim --robots M --json`` numbers this log supports (the keys of
     summary.csv). Without truth only the set-up and the range count are there."""
@@ -121,6 +166,10 @@ def trial_row(log: SwarmLog, params: MetricsParams) -> Dict[str, Any]:
     if md is not None:
         row["min_distance"] = md
     row["ranges"] = int(log.counts.get("RANGE", 0))
+    tr = tracking(log, params, row.get("t_conv_slowest")) if "converged" in row else None
+    if "converged" in row:
+        for key in ("rmse_after_convergence", "rmse_last5", "max_last5"):
+            row[f"tracking_{key}"] = tr[key] if tr else None
     for k, m in fms.items():
         if m is None:
             continue
@@ -130,6 +179,7 @@ def trial_row(log: SwarmLog, params: MetricsParams) -> Dict[str, Any]:
         for a, name in enumerate(AXES):
             row[f"followers_{k}_rmse_last5_{name}"] = m["rmse_last5"][a]
         row[f"followers_{k}_nees_mean"] = m["nees_mean"]
+        row[f"followers_{k}_tracking_rmse_last5"] = tr["followers"][k] if tr else None
     return row
 
 
@@ -157,6 +207,12 @@ def aggregate(rows: Sequence[Dict[str, Any]]) -> Dict[str, Any]:
     for r in rows:
         s += r["nees_mean"]
     agg["nees_mean"] = s / n if n else None
+    tracked = [r for r in rows if r.get("tracking_rmse_last5") is not None]
+    sq = 0.0
+    for r in tracked:
+        sq += r["tracking_rmse_last5"] ** 2
+    agg["tracking_rmse_last5_pooled"] = math.sqrt(sq / len(tracked)) if tracked else None
+    agg["tracking_max_last5"] = max(r["tracking_max_last5"] for r in tracked) if tracked else None
     return agg
 
 

@@ -154,6 +154,18 @@ ojson aggregate_swarm(const std::vector<const ojson*>& results) {
     agg["rmse_last5_pooled"][a] = results.empty() ? ojson() : ojson(std::sqrt(sq / results.size()));
   }
   agg["nees_mean"] = results.empty() ? ojson() : ojson(nees / results.size());
+  // The formation task: the followers' distances to their slots over the last window, pooled
+  // over the trials that have them, and the largest.
+  double track_sq = 0.0, track_max = 0.0;
+  std::size_t tracked = 0;
+  for (const ojson* r : results) {
+    if (!r->contains("tracking") || (*r)["tracking"]["rmse_last5"].is_null()) continue;
+    track_sq += std::pow((*r)["tracking"]["rmse_last5"].get<double>(), 2);
+    track_max = std::max(track_max, (*r)["tracking"]["max_last5"].get<double>());
+    ++tracked;
+  }
+  agg["tracking_rmse_last5_pooled"] = tracked ? ojson(std::sqrt(track_sq / tracked)) : ojson();
+  agg["tracking_max_last5"] = tracked ? ojson(track_max) : ojson();
   return agg;
 }
 

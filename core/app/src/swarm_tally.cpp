@@ -16,7 +16,12 @@ SwarmTally::SwarmTally(const Config& config, int robots)
     : metrics_(config.metrics),
       robots_(robots),
       errors_(static_cast<std::size_t>(robots - 1)),
-      nees_(static_cast<std::size_t>(robots - 1)) {}
+      nees_(static_cast<std::size_t>(robots - 1)) {
+  const Task task(config.task);
+  if (!task.active()) return;
+  for (int k = 1; k < robots; ++k) slots_.emplace_back(config.task, formation_slot_angle(k, robots));
+  slot_sq_.resize(static_cast<std::size_t>(robots - 1));
+}
 
 void SwarmTally::estimate(double t, int k, const State& x, const Covariance& P, const State& truth) {
   if (k == 1) times_.push_back(t);
@@ -25,6 +30,7 @@ void SwarmTally::estimate(double t, int k, const State& x, const Covariance& P, 
   const auto kk = static_cast<std::size_t>(k - 1);
   errors_[kk].push_back(e);
   nees_[kk].push_back(e.dot(P.ldlt().solve(e)));
+  if (!slots_.empty()) slot_sq_[kk].push_back((truth.head<2>() - slots_[kk].reference(t)).squaredNorm());
 }
 
 void SwarmTally::poses(const std::vector<Pose>& poses) {
@@ -70,6 +76,38 @@ void SwarmTally::fill(SwarmTrialResult& r) const {
   }
   if (!r.converged) r.t_conv_slowest.reset();
   for (int a = 0; a < 3; ++a) r.rmse_pooled[a] = std::sqrt(sq[a] / static_cast<double>(robots_ - 1));
+  r.tracking_rmse_after_conv.reset();
+  r.tracking_rmse_last.reset();
+  r.tracking_max_last.reset();
+  if (slots_.empty() || times_.empty()) return;
+  // Sums of squared slot distances, their count and the largest distance.
+  struct Sums {
+    double sq = 0.0, max = 0.0;
+    long n = 0;
+    void add(double d2) {
+      sq += d2;
+      max = std::max(max, std::sqrt(d2));
+      ++n;
+    }
+    std::optional<double> rmse() const { return n > 0 ? std::optional<double>(std::sqrt(sq / n)) : std::nullopt; }
+  };
+  const double window_start = t_end - metrics_.last_window;
+  Sums after, last;
+  for (std::size_t kk = 0; kk < r.followers.size(); ++kk) {
+    Sums own;
+    for (std::size_t s = 0; s < times_.size(); ++s) {
+      const double d2 = slot_sq_[kk][s];
+      if (r.t_conv_slowest && times_[s] >= *r.t_conv_slowest) after.add(d2);
+      if (times_[s] > window_start) {  // the window of the RMSE and NEES above
+        own.add(d2);
+        last.add(d2);
+      }
+    }
+    r.followers[kk].tracking_rmse_last = own.rmse();
+  }
+  r.tracking_rmse_after_conv = after.rmse();
+  r.tracking_rmse_last = last.rmse();
+  if (last.n > 0) r.tracking_max_last = last.max;
 }
 
 }  // namespace obsloc

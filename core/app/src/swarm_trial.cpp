@@ -110,6 +110,9 @@ nlohmann::ordered_json to_json(const SwarmTrialResult& r) {
   j["min_distance"] = r.min_distance;
   j["ranges"] = r.ranges;
   j["reseeds"] = r.reseeds;
+  j["tracking"] = {{"rmse_after_convergence", opt(r.tracking_rmse_after_conv)},
+                   {"rmse_last5", opt(r.tracking_rmse_last)},
+                   {"max_last5", opt(r.tracking_max_last)}};
   j["followers"] = json::object();
   for (const FollowerResult& f : r.followers) {
     json fj;
@@ -119,6 +122,7 @@ nlohmann::ordered_json to_json(const SwarmTrialResult& r) {
       fj["rmse_last5"][axes[a]] = f.metrics.axis[static_cast<std::size_t>(a)].rmse_last;
     }
     fj["nees_mean"] = f.nees_mean;
+    fj["tracking_rmse_last5"] = opt(f.tracking_rmse_last);
     j["followers"][std::to_string(f.robot)] = fj;
   }
   j["wall_s"] = r.wall_s;

@@ -23,6 +23,9 @@ struct FollowerResult {
   TrialMetrics metrics;            // convergence time per axis, last-window RMSE
   std::optional<double> t_conv;    // the latest of its three axes' (none: not converged)
   double nees_mean = 0.0;          // e^T P^-1 e over the last window (3 dof)
+  // The formation task: the truth's distance to the follower's slot, RMSE over the last
+  // window (metrics.last_window; none: no formation task).
+  std::optional<double> tracking_rmse_last;
 };
 
 struct SwarmTrialResult {
@@ -36,6 +39,10 @@ struct SwarmTrialResult {
   double rmse_pooled[3] = {0.0, 0.0, 0.0}; // x, y, psi over every follower's last window
   double nees_mean = 0.0;                  // over followers
   double min_distance = 0.0;               // m, closest any two robots came
+  // The formation task, the followers' distances to their slots: RMSE from t_conv_slowest to
+  // the end (none: no task, or not every follower converged), RMSE and largest over the last
+  // window (none: no task).
+  std::optional<double> tracking_rmse_after_conv, tracking_rmse_last, tracking_max_last;
   long ranges = 0;                         // ranges measured (all pairs)
   long reseeds = 0;                        // joint: followers put back to their pair estimate
   double wall_s = 0.0;
