@@ -140,6 +140,20 @@ def test_formation_tracking_from_the_log_equals_sim_json(data):
     assert ref["tracking_rmse_last5"] is not None and ref["tracking_rmse_last5"] > 0.0
     for key in keys:
         _close(row[key], ref[key], key)
+    # The world figure marks each follower's slot at its instants (formation only); the slot
+    # is where the reference puts it: robot 0's true pose and the slot's reference.
+    fig = SF.world(log, at=[DURATION])
+    slots = [a for a in fig.axes[0].lines if a.get_gid() == "slot_at"]
+    assert len(slots) == M - 1
+    i = len(log.world_times()) - 1
+    x0, y0, yaw0 = log.pose[i, 0, :3]
+    for k, line in zip(log.followers, slots):
+        sx, sy = SM.slot_reference(log.cfg("task"), k, M, np.array([log.world_times()[i]]))[0]
+        np.testing.assert_allclose([line.get_xdata()[0], line.get_ydata()[0]],
+                                   [x0 + math.cos(yaw0) * sx - math.sin(yaw0) * sy,
+                                    y0 + math.sin(yaw0) * sx + math.cos(yaw0) * sy])
+    assert not [a for a in SF.world(S.read_swarm_log(data["one"])).axes[0].lines
+                if a.get_gid() == "slot_at"]
     # Without the task: none, in both.
     plain = report._flatten(data["one_json"])
     assert all(plain[k] is None for k in plain if "tracking" in k)

@@ -3,7 +3,7 @@
 As in figures.py every function returns a matplotlib Figure or raises MissingData; the
 artists the tests look at carry a ``gid``: 'estimate', 'truth', 'band' (±3σ), 't_conv',
 'error', 'threshold', 'joined', 'path_0', 'path_k', 'truth_at', 'estimate_at', 'ellipse',
-'heading_0', 'robot0_at', 'box_<set-up>', 'points', 'never'.
+'heading_0', 'robot0_at', 'slot_at', 'box_<set-up>', 'points', 'never'.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from .figures import (AXIS_LABEL, AXIS_TEX, ERROR_LABEL, MissingData, _break_wra
                       _fig_legend, _figure, _yaw_axis, styled)
 from .metrics import AXES, MetricsParams
 from .swarm_logs import SwarmLog
-from .swarm_metrics import follower_metrics
+from .swarm_metrics import follower_metrics, slot_reference
 
 SIGMAS = 3.0
 SETUP_COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink",
@@ -208,13 +208,16 @@ def world_estimates(log: SwarmLog, k: int, idx_truth: int):
 def world(log: SwarmLog, at: Optional[Sequence[float]] = None) -> Figure:
     """Every robot's true path in the world frame (robot 0 black), and at a few instants
     the followers' true positions (filled) and estimated positions (hollow, with their 3σ
-    ellipse) put in the world with robot 0's true pose."""
+    ellipse) put in the world with robot 0's true pose; with the formation task also each
+    follower's slot then (a cross: robot 0's pose and the slot's reference)."""
     if not log.has_truth:
         raise MissingData(f"{log.name} has no SWARM_GROUND_TRUTH messages (the world poses)")
     t = log.world_times()
     snaps = instants(float(t[-1])) if at is None else [a for a in at if a <= t[-1] + 1e-9]
     fig, ax = _figure(1, 1, (7.0, 7.2))
     M = log.pose.shape[1]
+    task = log.cfg("task")
+    formation = isinstance(task, dict) and task.get("scenario") == "formation"
     for r in range(M):
         x, y, yaw = log.pose[:, r, 0], log.pose[:, r, 1], log.pose[:, r, 2]
         col = robot_color(r)
@@ -240,6 +243,11 @@ def world(log: SwarmLog, at: Optional[Sequence[float]] = None) -> Figure:
             xt, yt = log.pose[i, k, :2]
             ax.plot([xt], [yt], marker=mk, color=col, markersize=8, linestyle="", zorder=5,
                     gid="truth_at")
+            if formation:
+                c0, s0 = math.cos(yaw0), math.sin(yaw0)
+                sx, sy = slot_reference(task, k, M, np.array([t[i]]))[0]
+                ax.plot([x0 + c0 * sx - s0 * sy], [y0 + s0 * sx + c0 * sy], marker="x", color=col,
+                        markersize=9, markeredgewidth=2.0, linestyle="", zorder=6, gid="slot_at")
             we = world_estimates(log, k, i)
             if we is None:
                 continue
@@ -257,6 +265,9 @@ def world(log: SwarmLog, at: Optional[Sequence[float]] = None) -> Figure:
                        linestyle="", label="estimated, with 3σ ellipse (hollow)"),
                 Line2D([], [], marker="*", color="k", linestyle="", markersize=10,
                        label="robot 0's start")]
+    if formation:
+        handles.append(Line2D([], [], marker="x", color="gray", linestyle="", markeredgewidth=2.0,
+                              label="its formation slot then"))
     fig.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=8, frameon=False)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("world x [m]")
