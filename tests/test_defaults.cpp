@@ -140,6 +140,7 @@ const std::map<std::string, Field>& fields() {
       OBSLOC_FIELD(nmpc, nmpc, p_max),
       OBSLOC_FIELD(nmpc, nmpc, dynamics_weight),
       OBSLOC_FIELD(nmpc, nmpc, d_safe_weight),
+      OBSLOC_FIELD(nmpc, nmpc, swarm_safety_rate),
       OBSLOC_FIELD(nmpc, nmpc, position_bound_weight),
       OBSLOC_FIELD(nmpc, nmpc, max_iterations),
       OBSLOC_FIELD(nmpc, nmpc, max_solve_ms),

@@ -11,6 +11,7 @@ add_library(obsloc_control STATIC
   src/nmpc_problem.cpp
   src/nmpc_warm_start.cpp
   src/random_controller.cpp
+  src/safety_filter.cpp
   src/swarm_nmpc.cpp
   src/swarm_nmpc_ceres.cpp
   src/swarm_nmpc_costs.cpp

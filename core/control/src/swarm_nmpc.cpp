@@ -3,6 +3,8 @@
 // over all of them, the fallback and the diagnostics.
 #include "obsloc/control/swarm_nmpc.hpp"
 
+#include "obsloc/control/safety_filter.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -174,7 +176,7 @@ std::vector<BodyVelocity> SwarmNmpcController::command(const SwarmControllerInpu
   status.cost = report.ok ? report.cost : (solver_ ? solver_->cost() : 0.0);
   status.cost_observability = plan_observability_cost();
   fill_violations(status);
-  const Eigen::VectorXd u0 = u_[0].cwiseMax(params_.v_min).cwiseMin(params_.v_max);
+  const Eigen::VectorXd u0 = safe_first_command(in);
   std::vector<BodyVelocity> commands(static_cast<std::size_t>(robots_), BodyVelocity::Zero());
   for (int r = 0; r < robots_; ++r) commands[static_cast<std::size_t>(r)] << u0[2 * r], u0[2 * r + 1], 0.0;
   double least = std::numeric_limits<double>::infinity();
@@ -189,6 +191,28 @@ std::vector<BodyVelocity> SwarmNmpcController::command(const SwarmControllerInpu
     }
   }
   return commands;
+}
+
+// The plan's first stage clipped to 8e, and with nmpc.swarm_safety_rate > 0 through the
+// barrier filter (safety_filter.hpp) on the estimates and each pair's widened radius.
+Eigen::VectorXd SwarmNmpcController::safe_first_command(const SwarmControllerInput& in) const {
+  const Eigen::VectorXd clipped = u_[0].cwiseMax(params_.v_min).cwiseMin(params_.v_max);
+  if (params_.swarm_safety_rate <= 0.0) return clipped;
+  const std::size_t followers = problems_.size();
+  std::vector<double> yaw(followers + 1, 0.0);
+  std::vector<SafetyPair> pairs;
+  for (std::size_t f = 0; f < followers; ++f) {
+    yaw[f + 1] = in.estimates[f][2];
+    pairs.push_back({0, static_cast<int>(f) + 1, in.estimates[f].head<2>(), follower_radius_[f]});
+  }
+  std::size_t row = followers;
+  for (std::size_t a = 0; a < followers; ++a) {
+    for (std::size_t b = a + 1; b < followers; ++b) {
+      pairs.push_back({static_cast<int>(a) + 1, static_cast<int>(b) + 1,
+                       in.estimates[b].head<2>() - in.estimates[a].head<2>(), follower_radius_[row++]});
+    }
+  }
+  return filter_swarm_commands(clipped, yaw, pairs, params_.swarm_safety_rate, params_.v_min, params_.v_max).u;
 }
 
 // J_O of the plan through the residual the solver uses, summed over the 0-f pairs.

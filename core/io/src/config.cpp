@@ -368,6 +368,7 @@ Config read_config(const Reader& r) {
   if (!(n.p_min < n.p_max)) r.fail("nmpc.p_min", YAML::Node(), "must be below nmpc.p_max");
   n.dynamics_weight = r.positive("nmpc.dynamics_weight", 1e12);
   n.d_safe_weight = r.number("nmpc.d_safe_weight", 0.0, 1e12);
+  n.swarm_safety_rate = r.number("nmpc.swarm_safety_rate", 0.0, 1e6);
   n.position_bound_weight = r.positive("nmpc.position_bound_weight", 1e12);
   n.max_iterations = r.integer("nmpc.max_iterations", 1, 10000);
   n.max_solve_ms = r.number("nmpc.max_solve_ms", 0.0, 1e6);

@@ -40,6 +40,9 @@ struct NmpcParams {
   // residuals of these weights.
   double dynamics_weight = defaults::nmpc::dynamics_weight;  // on x_{k+1} - x_k - f dt (8b)
   double d_safe_weight = defaults::nmpc::d_safe_weight;  // on (d_safe - ||p_k||)+ (8d); 0 = no 8d
+  // The swarm's first command through a barrier filter on 8d (safety_filter.hpp): no pair's
+  // estimated distance falls faster than this rate (1/s) times its margin; 0 = off.
+  double swarm_safety_rate = defaults::nmpc::swarm_safety_rate;
   // on p_k's excursion from stage k's box (8f), > 0
   double position_bound_weight = defaults::nmpc::position_bound_weight;
   // Solver.

@@ -63,6 +63,7 @@ class SwarmNmpcController {
   double plan_observability_cost() const;
 
  private:
+  Eigen::VectorXd safe_first_command(const SwarmControllerInput& in) const;
   void to_pair_inputs();    // u_ -> each follower's pair view [v_0, v_f]
   void from_pair_inputs();  // and back
   void widen_safe_radii(const SwarmControllerInput& in);
