@@ -122,7 +122,7 @@ nmpc:
   p_max: 4.0
   dynamics_weight: 10000.0   # penalty on the multiple-shooting gaps (8b)
   d_safe_weight: 1000000.0     # penalty on (d_safe - ||p||)+ (8d)
-  swarm_safety_rate: 0.0       # 1/s, M > 2: the first command filtered so that no pair's
+  swarm_safety_rate: 5.0       # 1/s, M > 2: the first command filtered so that no pair's
                                #   estimated distance d falls faster than rate (d - r); 0 = off
   position_bound_weight: 10000.0  # penalty on p's excursion from the 8f box (> 0)
   max_iterations: 1          # Ceres iterations per control step (1 = real-time iteration)
