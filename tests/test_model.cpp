@@ -1,9 +1,10 @@
-// The relative model (eq. 1-3) and observability (eq. 5-6).
+// The relative model (eq. 1-3) and observability (eq. 5-6), of a pair and of two followers.
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
+#include "obsloc/model/angles.hpp"
 #include "obsloc/model/observability.hpp"
 #include "obsloc/model/range_model.hpp"
 #include "obsloc/model/relative_model.hpp"
@@ -170,6 +171,124 @@ TEST(Observability, UnobservableWhenEitherRobotHoversOrTheyAreCoLocated) {
   const State on_x(2.0, 0.0, 0.0);
   const PlanarInput radial(0.5, 0.0, 1.5, 0.0);
   EXPECT_NEAR(f_O(on_x, radial), 0.0, 1e-15);
+}
+
+// Two followers k, l of robot 0 and their relative state x_kl, from three world poses.
+struct ThreePoses {
+  State x_0k, x_0l, x_kl;
+};
+ThreePoses three_poses(Rng& rng) {
+  const State w0 = random_state(rng), wk = random_state(rng), wl = random_state(rng);
+  // Robot b's pose [x, y, yaw] in robot a's frame.
+  auto relative = [](const State& a, const State& b) {
+    const Eigen::Vector2d p = Rotation2d(a[2]).unrotate(b[0] - a[0], b[1] - a[1]);
+    return State(p[0], p[1], b[2] - a[2]);
+  };
+  return {relative(w0, wk), relative(w0, wl), relative(wk, wl)};
+}
+
+TEST(Observability, FollowerPairStateIsTheFollowersRelativePose) {
+  Rng rng(23);
+  for (int trial = 0; trial < 100; ++trial) {
+    const ThreePoses poses = three_poses(rng);
+    const State x_kl = follower_pair_state(poses.x_0k, poses.x_0l);
+    EXPECT_LT((x_kl.head<2>() - poses.x_kl.head<2>()).norm(), 1e-12);
+    EXPECT_NEAR(wrap_angle(x_kl[2] - poses.x_kl[2]), 0.0, 1e-12);
+  }
+}
+
+// The joint state z = [x_0k, x_0l] of two followers as robot 0 holds it, under eq. 1 for
+// the pairs 0-k and 0-l (zero yaw rates). u packs the three planar velocities
+// [v_0, v_k, v_l] into Input's six entries.
+struct TwoFollowersDynamics {
+  template <typename T>
+  Eigen::Matrix<T, 6, 1> operator()(const Eigen::Matrix<T, 6, 1>& z, const Input& u) const {
+    const Eigen::Matrix<T, 3, 1> x_0k = z.template head<3>(), x_0l = z.template tail<3>();
+    Eigen::Matrix<T, 6, 1> zdot;
+    zdot << relative_dynamics(x_0k, to_input(PlanarInput(u[0], u[1], u[2], u[3]))),
+        relative_dynamics(x_0l, to_input(PlanarInput(u[0], u[1], u[4], u[5])));
+    return zdot;
+  }
+};
+// The followers' range, h = ||p_0l - p_0k||^2 / 2 (HalfSquaredRange of the pair k-l).
+struct HalfSquaredFollowerRange {
+  template <typename T>
+  T operator()(const Eigen::Matrix<T, 6, 1>& z) const {
+    const T dx = z[3] - z[0], dy = z[4] - z[1];
+    return constant<T>(0.5) * (dx * dx + dy * dy);
+  }
+};
+// Their range of eq. 2 with a height difference (range_model.hpp's follower_range_model).
+struct FollowerRange {
+  double dh = 0.0;
+  template <typename T>
+  T operator()(const Eigen::Matrix<T, 6, 1>& z) const {
+    return follower_range_model<T>(z.template head<3>(), z.template tail<3>(), dh);
+  }
+};
+
+// O of the follower range over robot 0's joint state z (3 x 6, eq. 5 with robot 0 moving
+// too): its rows depend on z through x_kl alone, so O_z = O_kl dx_kl/dz, and the minor of
+// x_0l's columns is det O_kl (dx_kl/dx_0l = diag(R(psi_0k)^T, 1)), that of x_0k's columns
+// -det O_kl. Eq. 6 for the pair k-l is then f_O^{kl}, whatever robot 0's velocity.
+TEST(Observability, FollowerPairClosedFormEqualsTheLieDerivativeMatrixOfTheJointState) {
+  Rng rng(29);
+  for (int trial = 0; trial < 100; ++trial) {
+    const ThreePoses poses = three_poses(rng);
+    Eigen::Matrix<double, 6, 1> z;
+    z << poses.x_0k, poses.x_0l;
+    const PlanarInput v0 = random_planar(rng), v_kl = random_planar(rng);
+    const Input u = (Input() << v0.head<2>(), v_kl).finished();
+    const double fo = f_O_kl(poses.x_0k, poses.x_0l, v_kl);
+    const double tol = 1e-9 * std::max(1.0, std::abs(fo));
+    const Eigen::Matrix<double, 3, 6> o =
+        observability_codistribution<6>(HalfSquaredFollowerRange{}, TwoFollowersDynamics{}, z, {u});
+    EXPECT_NEAR(o.rightCols<3>().determinant(), fo, tol) << "trial " << trial;
+    EXPECT_NEAR(o.leftCols<3>().determinant(), -fo, tol) << "trial " << trial;
+    // And the pair's own f_O (eq. 6) on x_kl with the input [v_k, v_l].
+    EXPECT_NEAR(f_O(poses.x_kl, v_kl), fo, tol);
+    // For the range itself (eq. 2, heights included) det O = f_O^{kl} / d^3, as for a pair.
+    const double dh = trial % 2 == 0 ? 0.0 : rng.uniform(-1.5, 1.5);
+    const double d = follower_range_model(poses.x_0k, poses.x_0l, dh);
+    const Eigen::Matrix<double, 3, 6> o_d =
+        observability_codistribution<6>(FollowerRange{dh}, TwoFollowersDynamics{}, z, {u});
+    const double expected = fo / (d * d * d);
+    EXPECT_NEAR(o_d.rightCols<3>().determinant(), expected, 1e-9 * std::max(1.0, std::abs(expected)));
+  }
+}
+
+TEST(Observability, FollowerPairGradientMatchesCentralDifferences) {
+  Rng rng(31);
+  for (int trial = 0; trial < 50; ++trial) {
+    const ThreePoses poses = three_poses(rng);
+    const PlanarInput v_kl = random_planar(rng);
+    Eigen::Matrix<double, 1, 10> g;
+    const double fo = f_O_kl(poses.x_0k, poses.x_0l, v_kl, &g);
+    EXPECT_EQ(fo, f_O_kl(poses.x_0k, poses.x_0l, v_kl));
+    Eigen::Matrix<double, 10, 1> z;
+    z << poses.x_0k, poses.x_0l, v_kl;
+    auto at = [](const Eigen::Matrix<double, 10, 1>& q) {
+      return f_O_kl(q.segment<3>(0), q.segment<3>(3), q.segment<4>(6));
+    };
+    const double h = 1e-6;
+    for (int i = 0; i < 10; ++i) {
+      Eigen::Matrix<double, 10, 1> zp = z, zm = z;
+      zp[i] += h;
+      zm[i] -= h;
+      const double num = (at(zp) - at(zm)) / (2 * h);
+      EXPECT_NEAR(g[i], num, 1e-6 * std::max(1.0, std::abs(num))) << "component " << i;
+    }
+  }
+}
+
+// Unobservable as a pair is: either follower hovering, the two at one place, or moving radially.
+TEST(Observability, FollowerPairUnobservableWhenAFollowerHoversOrTheyMeet) {
+  const State x_0k(1.0, 0.5, 0.3), x_0l(-0.5, 2.0, -1.1);
+  const PlanarInput moving(0.8, -1.2, 1.5, 0.3);
+  EXPECT_GT(std::abs(f_O_kl(x_0k, x_0l, moving)), 0.1);
+  EXPECT_EQ(f_O_kl(x_0k, x_0l, PlanarInput(0.0, 0.0, 1.5, 0.3)), 0.0);
+  EXPECT_EQ(f_O_kl(x_0k, x_0l, PlanarInput(0.8, -1.2, 0.0, 0.0)), 0.0);
+  EXPECT_EQ(f_O_kl(x_0k, State(1.0, 0.5, -1.1), moving), 0.0);
 }
 
 }  // namespace

@@ -27,6 +27,27 @@ double f_O(const State& x, const PlanarInput& v, Eigen::Matrix<double, 1, 7>* gr
 double f_O(double px, double py, const Rotation2d& R, const PlanarInput& v,
            Eigen::Matrix<double, 1, 7>* gradient);
 
+// The relative state x_kl = [R(psi_0k)^T (p_0l - p_0k), psi_0l - psi_0k] of follower l in
+// follower k's frame, from robot 0's relative states x_0k and x_0l (eq. 1 holds for it with
+// the input [v_k, v_l]; yaw not wrapped).
+State follower_pair_state(const State& x_0k, const State& x_0l);
+
+// f_O^{kl}: eq. 6 for two followers k, l of robot 0, i.e. det O of their range
+// h = ||p_0l - p_0k||^2 / 2 over their relative state, expressed through x_0k and x_0l with
+// the followers' body velocities v_kl = [v_k^x, v_k^y, v_l^x, v_l^y] (robot 0's velocity
+// cancels). Equal to f_O(follower_pair_state(x_0k, x_0l), v_kl); computed in robot 0's frame
+// (cross products are rotation invariant): 2 (w_k x w_l) ((p_0l - p_0k) x (w_l - w_k)),
+// w_k = R(psi_0k) v_k, w_l = R(psi_0l) v_l.
+double f_O_kl(const State& x_0k, const State& x_0l, const PlanarInput& v_kl);
+// f_O^{kl} and its gradient with respect to z = [x_0k (3), x_0l (3), v_k (2), v_l (2)].
+double f_O_kl(const State& x_0k, const State& x_0l, const PlanarInput& v_kl,
+              Eigen::Matrix<double, 1, 10>* gradient);
+// The same with R(psi_0k), R(psi_0l) given (the swarm NMPC's residuals: the yaws are fixed
+// over a solve); the gradient still has the 10 entries of z, the yaws' included.
+double f_O_kl(const Eigen::Vector2d& p_0k, const Rotation2d& R_0k, const Eigen::Vector2d& p_0l,
+              const Rotation2d& R_0l, const PlanarInput& v_kl,
+              Eigen::Matrix<double, 1, 10>* gradient);
+
 // x as jets of its own scalar type with unit derivatives along each coordinate.
 template <typename T, int N>
 Eigen::Matrix<ceres::Jet<T, N>, N, 1> seed(const Eigen::Matrix<T, N, 1>& x) {
