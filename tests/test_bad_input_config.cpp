@@ -62,6 +62,8 @@ TEST(BadInputConfig, WrongTypesAndShapes) {
       {"ekf:\n  P0_diag: [1, x, 1]\n", {"u.yaml:2:", "'ekf.P0_diag[1]'", "'x' is not a number"}},
       {"task:\n  scenario: 5\n", {"u.yaml:2:", "'task.scenario'", "'5' is not one of: localize, formation"}},
       {"nmpc:\n  line_search_interpolation: linear\n", {"u.yaml:2:", "'nmpc.line_search_interpolation'", "'linear' is not one of: cubic, quadratic"}},
+      {"nmpc:\n  swarm_observability_form: min\n", {"u.yaml:2:", "'nmpc.swarm_observability_form'", "'min' is not one of: sum, soft_min"}},
+      {"nmpc:\n  swarm_observability_pairs: every\n", {"u.yaml:2:", "'nmpc.swarm_observability_pairs'", "'every' is not one of: star, all"}},
       {"nmpc:\n  warm_start_states: rollout\n", {"u.yaml:2:", "'nmpc.warm_start_states'", "'rollout' is not one of: shift, roll_out"}},
       {"nmpc: 50\n", {"u.yaml:1:", "'nmpc'", "expected a mapping of keys, got 50"}},
   });
@@ -92,6 +94,10 @@ TEST(BadInputConfig, OutOfRangeAndInconsistentValues) {
       {"trial:\n  duration: 100000.5\n", {"u.yaml:2:", "'trial.duration'", "10000050 steps of trial.dt = 0.01 s"}},
       {"estimator:\n  bearings: 3.5\n", {"u.yaml:2:", "'estimator.bearings'", "whole number"}},
       {"sim:\n  range_noise_std: -0.1\n", {"u.yaml:2:", "'-0.1' is outside [0, 10]"}},
+      {"nmpc:\n  swarm_observability_p: 0.5\n", {"u.yaml:2:", "'nmpc.swarm_observability_p'", "'0.5' is outside [1, 64]"}},
+      {"nmpc:\n  swarm_observability_p: .nan\n", {"u.yaml:2:", "'nmpc.swarm_observability_p'", "not a finite number"}},
+      {"sim:\n  range_pairs: star\nnmpc:\n  swarm_observability_pairs: all\n", {"u.yaml:4:", "'nmpc.swarm_observability_pairs'", "value 'all'", "needs sim.range_pairs: all and estimator.swarm: joint (here star and joint)"}},
+      {"estimator:\n  swarm: star\nnmpc:\n  swarm_observability_pairs: all\n", {"u.yaml:4:", "(here all and star)"}},
   });
 }
 

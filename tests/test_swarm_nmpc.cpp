@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <string>
 #include <vector>
 
@@ -135,6 +136,133 @@ TEST(SwarmNmpcCosts, SmoothingJacobians) {
   expect_jacobians_match(InputSmoothingCost<16>(0.3), {a, b}, "J_U, 16 inputs");
 }
 
+NmpcStepData data_at(double psi) {
+  NmpcStepData d;
+  d.R = Rotation2d(psi);
+  return d;
+}
+
+// J_O of the follower pair k-l is the pair's own J_O (ObservabilityCost) on the pair's
+// relative state x_kl and input [v_k, v_l]; its Jacobians are Ceres' differences.
+TEST(SwarmNmpcCosts, FollowerPairObservabilityIsThePairsOwnJ_OAndItsJacobians) {
+  Rng rng(13);
+  auto r = [&](double lo, double hi) { return rng.uniform(lo, hi); };
+  constexpr double kA = 0.021, kEps = 0.001, kW = 1.3;
+  int checked = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const State x_0k(r(-3, 3), r(-3, 3), r(-3, 3)), x_0l(r(-3, 3), r(-3, 3), r(-3, 3));
+    const NmpcStepData k = data_at(x_0k[2]), l = data_at(x_0l[2]);
+    const std::vector<double> pk{x_0k[0], x_0k[1]}, pl{x_0l[0], x_0l[1]};
+    const std::vector<double> vk{r(-2, 2), r(-2, 2)}, vl{r(-2, 2), r(-2, 2)};
+    const PlanarInput v(vk[0], vk[1], vl[0], vl[1]);
+    const State x_kl = follower_pair_state(x_0k, x_0l);
+    if (std::abs(f_O(x_kl, v)) < 1e-3) continue;  // |f_O|'s kink
+    const NmpcStepData kl = data_at(x_kl[2]);
+    const std::vector<double> p_kl{x_kl[0], x_kl[1]}, u_kl{v[0], v[1], v[2], v[3]};
+    for (int power : {0, 2, 3}) {
+      const FollowerPairObservabilityCost cost(k, l, kA, kEps, kW, power);
+      const std::string what = "trial " + std::to_string(trial) + ", f_O / d^" + std::to_string(power);
+      expect_jacobians_match(cost, {pk, pl, vk, vl}, "follower-pair J_O, " + what);
+      const ObservabilityCost pair(kl, kA, kEps, kW, power);
+      double a = 0.0, b = 0.0;
+      const double* blocks[4] = {pk.data(), pl.data(), vk.data(), vl.data()};
+      const double* pair_blocks[2] = {p_kl.data(), u_kl.data()};
+      ASSERT_TRUE(cost.Evaluate(blocks, &a, nullptr));
+      ASSERT_TRUE(pair.Evaluate(pair_blocks, &b, nullptr));
+      EXPECT_NEAR(a, b, 1e-9 * b) << what;
+    }
+    ++checked;
+  }
+  EXPECT_GE(checked, 35);
+}
+
+// The soft minimum of J_O over the pairs: its Jacobians; at p = 1 its residuals are the sum
+// form's (the 0-f pairs' ObservabilityCost on [v_0, v_f] and the follower pairs'
+// FollowerPairObservabilityCost); for any p its cost, ||c||_2p^2, lies between the largest
+// pair term's square and n^(1/p) times it, and tends to the largest as p grows.
+TEST(SwarmNmpcCosts, SoftMinOverPairsJacobiansSumAndMaximum) {
+  Rng rng(17);
+  auto r = [&](double lo, double hi) { return rng.uniform(lo, hi); };
+  constexpr double kA = 0.021, kEps = 0.001, kW = 0.7;
+  const double exponents[] = {1.0, 2.0, 4.0, 16.0, 64.0};
+  int checked = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const int robots = 3 + trial % 6;
+    const int followers = robots - 1;
+    const std::string set = trial % 3 == 0 ? "star" : "all";
+    const std::vector<RobotPair> pairs = ranging_pairs(robots, set);
+    std::vector<NmpcStepData> data;
+    std::vector<std::vector<double>> blocks;
+    for (int f = 1; f < robots; ++f) {
+      data.push_back(data_at(r(-3, 3)));
+      blocks.push_back({r(-3, 3), r(-3, 3)});
+    }
+    for (int q = 0; q < robots; ++q) blocks.push_back({r(-2, 2), r(-2, 2)});
+    std::vector<const NmpcStepData*> pointers;
+    for (const auto& d : data) pointers.push_back(&d);
+    std::vector<const double*> at;
+    for (const auto& b : blocks) at.push_back(b.data());
+    // Each pair's eq. 10 term through the sum form's residuals.
+    std::vector<double> terms;
+    bool near_kink = false;
+    for (const RobotPair& q : pairs) {
+      double t = 0.0;
+      if (q.a == 0) {
+        const std::vector<double> u{blocks[followers][0], blocks[followers][1],
+                                    blocks[followers + q.b][0], blocks[followers + q.b][1]};
+        const double* b2[2] = {at[q.b - 1], u.data()};
+        ASSERT_TRUE(ObservabilityCost(data[q.b - 1], kA, kEps, kW, 2).Evaluate(b2, &t, nullptr));
+        near_kink |= std::abs(f_O(blocks[q.b - 1][0], blocks[q.b - 1][1], data[q.b - 1].R,
+                                  PlanarInput(u[0], u[1], u[2], u[3]), nullptr)) < 1e-3;
+      } else {
+        const double* b4[4] = {at[q.a - 1], at[q.b - 1], at[followers + q.a], at[followers + q.b]};
+        ASSERT_TRUE(FollowerPairObservabilityCost(data[q.a - 1], data[q.b - 1], kA, kEps, kW, 2)
+                        .Evaluate(b4, &t, nullptr));
+        const PlanarInput v(b4[2][0], b4[2][1], b4[3][0], b4[3][1]);
+        near_kink |= std::abs(f_O_kl(Eigen::Vector2d(b4[0][0], b4[0][1]), data[q.a - 1].R,
+                                     Eigen::Vector2d(b4[1][0], b4[1][1]), data[q.b - 1].R, v,
+                                     nullptr)) < 1e-3;
+      }
+      terms.push_back(t);
+    }
+    double sum2 = 0.0, largest = 0.0;
+    for (double t : terms) {
+      sum2 += t * t;
+      largest = std::max(largest, t);
+    }
+    const double n = static_cast<double>(pairs.size());
+    for (double p : exponents) {
+      const SwarmObservabilitySoftMin soft(pointers, pairs, kA, kEps, kW, 2, p);
+      ASSERT_EQ(soft.num_residuals(), static_cast<int>(pairs.size()));
+      ASSERT_EQ(soft.parameter_block_sizes().size(), static_cast<std::size_t>(2 * robots - 1));
+      std::vector<double> res(pairs.size());
+      ASSERT_TRUE(soft.Evaluate(at.data(), res.data(), nullptr));
+      double cost = 0.0;
+      for (double x : res) cost += x * x;
+      const double worst2 = largest * largest;
+      const std::string what = "M = " + std::to_string(robots) + " " + set + ", p = " + std::to_string(p);
+      EXPECT_GE(cost, worst2 * (1.0 - 1e-12)) << what;
+      EXPECT_LE(cost, std::pow(n, 1.0 / p) * worst2 * (1.0 + 1e-12)) << what;
+      if (p == 1.0) {
+        for (std::size_t q = 0; q < pairs.size(); ++q) EXPECT_NEAR(res[q], terms[q], 1e-12 * terms[q]) << what;
+        EXPECT_NEAR(cost, sum2, 1e-9 * sum2) << what;
+      }
+      if (p == 64.0) {
+        EXPECT_LT(cost, 1.06 * worst2) << what;
+      }
+      // The Jacobians with a large eps_O: a pair's entries are weighted by (c_q /
+      // ||c||_2p)^(2p - 1), and those of a pair far below the largest are under the
+      // differences' absolute accuracy (1e-11 next to entries of 1e3) with eps_O = 0.001.
+      if (!near_kink && p <= 4.0) {
+        expect_jacobians_match(SwarmObservabilitySoftMin(pointers, pairs, kA, 10.0, kW, 2, p), blocks,
+                               "soft-min J_O, " + what);
+      }
+    }
+    checked += near_kink ? 0 : 1;
+  }
+  EXPECT_GE(checked, 30);
+}
+
 // The swarm flown on the controller's commands, the controller seeing the true relative
 // states (no estimator): the controller alone.
 struct SwarmTruthLoop {
@@ -144,12 +272,37 @@ struct SwarmTruthLoop {
   std::vector<Robot> robots;
   double min_distance = 1e9, max_abs_command = 0.0;
   int fallbacks = 0;
+  // Per pair of robots (0-1, .., 1-2, ..), the sum over the steps of its eq. 10 term
+  // squared, (a_O / (|f_O| / d^2 + eps_O))^2 with the default a_O, eps_O (eq. 6 of the truth
+  // and the commands), and of the largest of them at each step (the least observable pair's).
+  std::vector<double> pair_term;
+  double worst_term = 0.0;
 
-  State relative(int f) const {
-    const Robot& o = robots[0];
-    const double dx = robots[f].x - o.x, dy = robots[f].y - o.y;
+  // Robot b's pose in robot a's frame.
+  State relative_pose(int a, int b) const {
+    const Robot& o = robots[static_cast<std::size_t>(a)];
+    const Robot& t = robots[static_cast<std::size_t>(b)];
+    const double dx = t.x - o.x, dy = t.y - o.y;
     const double c = std::cos(o.yaw), s = std::sin(o.yaw);
-    return State(c * dx + s * dy, -s * dx + c * dy, wrap_angle(robots[f].yaw - o.yaw));
+    return State(c * dx + s * dy, -s * dx + c * dy, wrap_angle(t.yaw - o.yaw));
+  }
+  State relative(int f) const { return relative_pose(0, f); }
+  void observe(const std::vector<BodyVelocity>& u) {
+    const int M = static_cast<int>(robots.size());
+    const std::vector<RobotPair> pairs = ranging_pairs(M, "all");
+    const NmpcParams defaults;
+    pair_term.resize(pairs.size(), 0.0);
+    double worst = 0.0;
+    for (std::size_t q = 0; q < pairs.size(); ++q) {
+      const State x = relative_pose(pairs[q].a, pairs[q].b);
+      const BodyVelocity& va = u[static_cast<std::size_t>(pairs[q].a)];
+      const BodyVelocity& vb = u[static_cast<std::size_t>(pairs[q].b)];
+      const double g = std::abs(f_O(x, PlanarInput(va[0], va[1], vb[0], vb[1]))) / x.head<2>().squaredNorm();
+      const double c = defaults.a_O / (g + defaults.eps_O);
+      pair_term[q] += c * c;
+      worst = std::max(worst, c * c);
+    }
+    worst_term += worst;
   }
   void run(SwarmNmpcController& ctrl, double dt, int steps, const Task* task = nullptr) {
     const int M = static_cast<int>(robots.size());
@@ -165,6 +318,7 @@ struct SwarmTruthLoop {
       }
       const auto u = ctrl.command(in, status);
       fallbacks += status.fallback ? 1 : 0;
+      observe(u);
       for (int i = 0; i < M; ++i) {
         Robot& rb = robots[static_cast<std::size_t>(i)];
         const BodyVelocity& v = u[static_cast<std::size_t>(i)];
@@ -205,6 +359,79 @@ TEST(SwarmNmpc, SafeDistanceHoldsForEveryPairFromACrowdedStart) {
       EXPECT_EQ(loop.fallbacks, 0);
     }
   }
+}
+
+// J_O over the follower pairs too lowers the follower pairs' eq. 10 terms along the closed
+// loop (measured over these 3 starts: 23 to 290 times lower). M = 4, the controller seeing
+// the truth, 4 s.
+TEST(SwarmNmpc, FollowerPairTermsMakeTheFollowerPairsObservable) {
+  auto fly = [](const std::string& pairs, const std::vector<SwarmTruthLoop::Robot>& start) {
+    Config c = default_config();
+    c.nmpc.swarm_observability_pairs = pairs;
+    SwarmTruthLoop loop;
+    loop.robots = start;
+    SwarmNmpcController ctrl(c.nmpc, 4, c.trial.dt);
+    loop.run(ctrl, c.trial.dt, 400);
+    EXPECT_EQ(loop.fallbacks, 0);
+    EXPECT_GE(loop.min_distance, c.nmpc.d_safe);
+    return loop.pair_term[3] + loop.pair_term[4] + loop.pair_term[5];  // 1-2, 1-3, 2-3
+  };
+  const std::vector<std::vector<SwarmTruthLoop::Robot>> starts = {
+      {{0, 0, 0}, {2.5, -1.5, 0.8}, {-1.0, 2.0, -2.0}, {0.5, -2.5, 2.5}},
+      {{0, 0, 0}, {1.0, 1.0, 0.0}, {-1.5, 0.5, 1.0}, {0.5, -2.0, -1.0}},
+      {{0.5, 0.5, 1.0}, {-2.0, 1.0, -0.5}, {2.0, 2.5, 2.0}, {-0.5, -1.5, 0.3}}};
+  for (std::size_t s = 0; s < starts.size(); ++s) {
+    const double star = fly("star", starts[s]), all = fly("all", starts[s]);
+    std::cout << "start " << s << ": follower pairs' sum of squared eq. 10 terms, star " << star
+              << ", all " << all << "\n";
+    EXPECT_LT(all, 0.25 * star) << "start " << s;
+  }
+}
+
+// At p = 1 the soft minimum's residuals are the sum form's, J_O moved out of the pair stages
+// into one block a stage: the same problem, so the same solve up to rounding.
+TEST(SwarmNmpc, SoftMinimumAtPOneSolvesTheSumFormsProblem) {
+  for (int M : {3, 5}) {
+    std::vector<std::vector<BodyVelocity>> commands;
+    for (const std::string form : {"sum", "soft_min"}) {
+      Config c = default_config();
+      c.nmpc.swarm_observability_pairs = "all";
+      c.nmpc.swarm_observability_form = form;
+      c.nmpc.swarm_observability_p = 1.0;
+      SwarmTruthLoop loop;
+      for (int i = 0; i < M; ++i) loop.robots.push_back({1.1 * std::cos(2.0 * i), 1.7 * std::sin(1.3 * i), 0.7 * i});
+      SwarmNmpcController ctrl(c.nmpc, M, c.trial.dt);
+      SwarmControllerInput in;
+      for (int f = 1; f < M; ++f) {
+        in.estimates.push_back(loop.relative(f));
+        in.covariances.push_back(Covariance::Identity() * 1e-3);
+      }
+      ControllerStatus status;
+      for (int k = 0; k < 3; ++k) {
+        in.step = k;
+        commands.push_back(ctrl.command(in, status));
+        EXPECT_FALSE(status.fallback);
+      }
+    }
+    for (std::size_t k = 0; k < 3; ++k) {
+      for (int r = 0; r < M; ++r) {
+        EXPECT_LT((commands[k][static_cast<std::size_t>(r)] - commands[k + 3][static_cast<std::size_t>(r)]).norm(), 1e-8)
+            << "M = " << M << ", step " << k << ", robot " << r;
+      }
+    }
+  }
+}
+
+TEST(SwarmNmpc, RefusesAnUnknownObservabilityForm) {
+  Config c = default_config();
+  c.nmpc.swarm_observability_pairs = "every";
+  EXPECT_THROW(SwarmNmpcController(c.nmpc, 3, 0.01), std::invalid_argument);
+  c = default_config();
+  c.nmpc.swarm_observability_form = "min";
+  EXPECT_THROW(SwarmNmpcController(c.nmpc, 3, 0.01), std::invalid_argument);
+  c = default_config();
+  c.nmpc.swarm_observability_p = 0.5;
+  EXPECT_THROW(SwarmNmpcController(c.nmpc, 3, 0.01), std::invalid_argument);
 }
 
 // In the formation scenario with J_O off, each follower settles in its slot of the polygon.

@@ -109,6 +109,13 @@ nmpc:
                                    #   with d, so pairs fly to the box corners); 2: f_O / d^2, the
                                    #   velocities' cross product times the bearing rate (obsloc's
                                    #   default, docs/nmpc.md); 3: det O of the range d
+  swarm_observability_pairs: star  # M > 2: J_O over the 0-f pairs (star) or every pair (all: also the
+                                   #   follower pairs k-l, eq. 6 on their relative state; needs
+                                   #   sim.range_pairs: all and estimator.swarm: joint)
+  swarm_observability_form: sum    # M > 2: sum (eq. 10 per pair, summed) | soft_min (per stage the
+                                   #   L_2p norm of the pairs' eq. 10 terms: the least observable pair
+                                   #   dominates; docs/swarm-nmpc.md)
+  swarm_observability_p: 4.0       # p of soft_min, >= 1 (1: the sum's cost; large: the worst pair alone)
   w_U: 0.0           # eq. 12 input smoothing weight (the paper's runs use none)
   w_C_follows_trace_P: false   # Remark 3: scale w_C down while tr(P) is large
   x_lower: [-4.0, -4.0, -15.0]  # 8c: saturation of the initial state

@@ -3,7 +3,8 @@
 # The NMPC in parts: nmpc_problem (what is solved, no solver in it), nmpc_warm_start,
 # nmpc_costs (the residuals), nmpc_ceres (the Ceres back end), nmpc (the controller).
 # The swarm NMPC on the pair's parts: swarm_nmpc_costs (the pair residuals on the swarm's
-# blocks, 8d between followers), swarm_nmpc_ceres, swarm_nmpc (the controller).
+# blocks, 8d between followers, J_O of the follower pairs and its soft minimum),
+# swarm_nmpc_ceres, swarm_nmpc (the controller).
 add_library(obsloc_control STATIC
   src/nmpc.cpp
   src/nmpc_ceres.cpp

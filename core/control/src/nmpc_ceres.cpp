@@ -47,11 +47,12 @@ ceres::Problem::Options problem_options() {
 
 }  // namespace
 
-std::unique_ptr<StageCost> make_stage_cost(const NmpcProblem& problem, int k) {
+std::unique_ptr<StageCost> make_stage_cost(const NmpcProblem& problem, int k, bool observability) {
   const NmpcParams& p = problem.params();
   auto stage = std::make_unique<StageCost>(
       std::make_unique<DynamicsConstraint>(problem.data(), p.dt, p.dynamics_weight));  // 8b
   for (const NmpcTerm& term : problem.terms()) {
+    if (!observability && term.kind == NmpcTermKind::kObservability) continue;
     if (term.reads == NmpcReads::kStateInput || term.reads == NmpcReads::kNextState) {
       stage->add(make_residual(term, problem, k), term.reads);
     }

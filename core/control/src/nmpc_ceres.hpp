@@ -24,8 +24,10 @@ namespace obsloc {
 class StageCost;
 
 // Stage k's residual block: 8b, then the problem's terms that read p_k and u_k or p_{k+1}
-// (J_O, J_C, 8d, 8f), in the order of problem.terms(); it reads problem.data().
-std::unique_ptr<StageCost> make_stage_cost(const NmpcProblem& problem, int k);
+// (J_O, J_C, 8d, 8f), in the order of problem.terms(); it reads problem.data(). Without
+// `observability`, J_O is left out (the swarm's soft minimum takes it over).
+std::unique_ptr<StageCost> make_stage_cost(const NmpcProblem& problem, int k,
+                                           bool observability = true);
 
 // J_O (eq. 10) of the problem's plan, through the residual the solver uses (one place for
 // its form): the sum over the horizon of the squared ObservabilityCost.

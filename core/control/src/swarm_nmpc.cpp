@@ -33,6 +33,17 @@ SwarmNmpcController::SwarmNmpcController(const NmpcParams& params, int robots, d
     throw std::invalid_argument("NMPC: warm_start_states '" + params_.warm_start_states +
                                 "' is not one of: shift, roll_out");
   }
+  if (params_.swarm_observability_pairs != "star" && params_.swarm_observability_pairs != "all") {
+    throw std::invalid_argument("swarm NMPC: swarm_observability_pairs '" +
+                                params_.swarm_observability_pairs + "' is not one of: star, all");
+  }
+  if (params_.swarm_observability_form != "sum" && params_.swarm_observability_form != "soft_min") {
+    throw std::invalid_argument("swarm NMPC: swarm_observability_form '" +
+                                params_.swarm_observability_form + "' is not one of: sum, soft_min");
+  }
+  if (!(params_.swarm_observability_p >= 1.0) || !std::isfinite(params_.swarm_observability_p)) {
+    throw std::invalid_argument("swarm NMPC: swarm_observability_p must be finite and >= 1");
+  }
   for (int f = 1; f < robots; ++f) {
     problems_.push_back(std::make_unique<NmpcProblem>(params_));
     warm_starts_.push_back(std::make_unique<NmpcWarmStart>(params_, control_dt));
@@ -181,13 +192,25 @@ std::vector<BodyVelocity> SwarmNmpcController::command(const SwarmControllerInpu
   for (int r = 0; r < robots_; ++r) commands[static_cast<std::size_t>(r)] << u0[2 * r], u0[2 * r + 1], 0.0;
   double least = std::numeric_limits<double>::infinity();
   status.f_O = 0.0;
-  for (std::size_t f = 0; f < problems_.size(); ++f) {
-    const Eigen::Index col = 2 * static_cast<Eigen::Index>(f + 1);
-    const PlanarInput v(u0[0], u0[1], u0[col], u0[col + 1]);
-    const double fo = in.estimates[f].allFinite() ? f_O(in.estimates[f], v) : 0.0;
+  auto consider = [&](double fo) {
     if (std::abs(fo) < least) {
       least = std::abs(fo);
       status.f_O = fo;
+    }
+  };
+  for (std::size_t f = 0; f < problems_.size(); ++f) {
+    const Eigen::Index col = 2 * static_cast<Eigen::Index>(f + 1);
+    const PlanarInput v(u0[0], u0[1], u0[col], u0[col + 1]);
+    consider(in.estimates[f].allFinite() ? f_O(in.estimates[f], v) : 0.0);
+  }
+  if (params_.swarm_observability_pairs == "all") {  // and f_O^{kl} of the follower pairs
+    for (std::size_t a = 0; a < problems_.size(); ++a) {
+      for (std::size_t b = a + 1; b < problems_.size(); ++b) {
+        const Eigen::Index ca = 2 * static_cast<Eigen::Index>(a + 1), cb = 2 * static_cast<Eigen::Index>(b + 1);
+        const PlanarInput v(u0[ca], u0[ca + 1], u0[cb], u0[cb + 1]);
+        const bool finite = in.estimates[a].allFinite() && in.estimates[b].allFinite();
+        consider(finite ? f_O_kl(in.estimates[a], in.estimates[b], v) : 0.0);
+      }
     }
   }
   return commands;
@@ -215,11 +238,9 @@ Eigen::VectorXd SwarmNmpcController::safe_first_command(const SwarmControllerInp
   return filter_swarm_commands(clipped, yaw, pairs, params_.swarm_safety_rate, params_.v_min, params_.v_max).u;
 }
 
-// J_O of the plan through the residual the solver uses, summed over the 0-f pairs.
+// J_O of the plan through the residuals the solver uses (swarm_nmpc_ceres.hpp).
 double SwarmNmpcController::plan_observability_cost() const {
-  double j = 0.0;
-  for (const auto& problem : problems_) j += obsloc::plan_observability_cost(*problem, params_);
-  return j;
+  return swarm_plan_observability_cost(problems_, u_, params_);
 }
 
 // The largest violations over every follower: 8b's gaps, 8d's shortfall under d_safe (to

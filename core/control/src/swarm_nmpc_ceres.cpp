@@ -8,6 +8,7 @@
 
 #include "nmpc_ceres.hpp"
 #include "nmpc_costs.hpp"
+#include "obsloc/model/swarm.hpp"
 #include "swarm_nmpc_costs.hpp"
 
 namespace obsloc {
@@ -19,6 +20,51 @@ bool has_term(const NmpcProblem& problem, NmpcTermKind kind) {
   }
   return false;
 }
+
+// A J_O residual of stage k beyond those in the pair stages, and which blocks it reads:
+// stage k's positions p_fk of `positions` (followers), then the velocities v_rk of
+// `velocities` (robots).
+struct SwarmObservabilityTerm {
+  std::unique_ptr<ceres::CostFunction> cost;
+  std::vector<int> positions, velocities;
+};
+
+// Stage k's J_O terms beyond the 0-f pairs' (none with nmpc.swarm_observability_pairs: star
+// and the form sum, today's J_O).
+std::vector<SwarmObservabilityTerm> swarm_observability_terms(
+    const std::vector<std::unique_ptr<NmpcProblem>>& followers, const NmpcParams& p) {
+  std::vector<SwarmObservabilityTerm> terms;
+  if (!(p.w_O > 0.0)) return terms;
+  const int robots = static_cast<int>(followers.size()) + 1;
+  const std::vector<RobotPair> pairs = ranging_pairs(robots, p.swarm_observability_pairs);
+  auto data = [&](int f) -> const NmpcStepData& { return followers[static_cast<std::size_t>(f - 1)]->data(); };
+  if (p.swarm_observability_form == "soft_min") {
+    std::vector<const NmpcStepData*> all;
+    SwarmObservabilityTerm t;
+    for (int f = 1; f < robots; ++f) {
+      all.push_back(&data(f));
+      t.positions.push_back(f);
+    }
+    for (int r = 0; r < robots; ++r) t.velocities.push_back(r);
+    t.cost = std::make_unique<SwarmObservabilitySoftMin>(all, pairs, p.a_O, p.eps_O, p.w_O,
+                                                         p.observability_distance_power,
+                                                         p.swarm_observability_p);
+    terms.push_back(std::move(t));
+    return terms;
+  }
+  for (const RobotPair& q : pairs) {
+    if (q.a == 0) continue;  // the 0-f pairs' J_O is in their pair stages
+    SwarmObservabilityTerm t;
+    t.cost = std::make_unique<FollowerPairObservabilityCost>(data(q.a), data(q.b), p.a_O, p.eps_O,
+                                                             p.w_O, p.observability_distance_power);
+    t.positions = {q.a, q.b};
+    t.velocities = {q.a, q.b};
+    terms.push_back(std::move(t));
+  }
+  return terms;
+}
+
+bool soft_min(const NmpcParams& p) { return p.swarm_observability_form == "soft_min"; }
 
 ceres::Problem::Options problem_options() {
   ceres::Problem::Options options;
@@ -65,9 +111,15 @@ SwarmNmpcCeresSolver::SwarmNmpcCeresSolver(std::vector<std::unique_ptr<NmpcProbl
   for (int k = 0; k < n; ++k) {
     for (std::size_t f = 0; f < followers.size(); ++f) {
       NmpcPlan& plan = followers[f]->plan();
-      ceres_->AddResidualBlock(new FollowerStageCost(make_stage_cost(*followers[f], k)), nullptr,
-                               plan.x[k].data(), v(k, 0), v(k, static_cast<int>(f) + 1),
+      ceres_->AddResidualBlock(new FollowerStageCost(make_stage_cost(*followers[f], k, !soft_min(p))),
+                               nullptr, plan.x[k].data(), v(k, 0), v(k, static_cast<int>(f) + 1),
                                plan.x[k + 1].data());
+    }
+    for (SwarmObservabilityTerm& term : swarm_observability_terms(followers, p)) {
+      std::vector<double*> blocks;
+      for (int f : term.positions) blocks.push_back(followers[static_cast<std::size_t>(f - 1)]->plan().x[k].data());
+      for (int r : term.velocities) blocks.push_back(v(k, r));
+      ceres_->AddResidualBlock(term.cost.release(), nullptr, blocks);
     }
     if (safe_radii) {
       std::vector<double*> next;
@@ -89,6 +141,26 @@ SwarmNmpcCeresSolver::SwarmNmpcCeresSolver(std::vector<std::unique_ptr<NmpcProbl
 }
 
 SwarmNmpcCeresSolver::~SwarmNmpcCeresSolver() = default;
+
+double swarm_plan_observability_cost(const std::vector<std::unique_ptr<NmpcProblem>>& followers,
+                                     const std::vector<Eigen::VectorXd>& u, const NmpcParams& params) {
+  double j = 0.0;
+  if (!soft_min(params)) {
+    for (const auto& problem : followers) j += plan_observability_cost(*problem, params);
+  }
+  const std::vector<SwarmObservabilityTerm> terms = swarm_observability_terms(followers, params);
+  for (int k = 0; k < params.horizon; ++k) {
+    for (const SwarmObservabilityTerm& term : terms) {
+      std::vector<const double*> blocks;
+      for (int f : term.positions) blocks.push_back(followers[static_cast<std::size_t>(f - 1)]->plan().x[k].data());
+      for (int r : term.velocities) blocks.push_back(u[static_cast<std::size_t>(k)].data() + 2 * r);
+      double r = 0.0;
+      term.cost->Evaluate(blocks.data(), &r, nullptr);
+      j += r * r;
+    }
+  }
+  return j;
+}
 
 NmpcSolveReport SwarmNmpcCeresSolver::solve(const NmpcParams& settings) {
   for (const auto& follower : followers_) {

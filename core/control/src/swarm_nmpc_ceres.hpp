@@ -4,8 +4,11 @@
 // Parameter blocks: per follower f, p_f0..p_fN (the first two entries of its x_k; p_f0
 // constant: 8c); then per stage k each robot's velocity v_rk (2 entries of u_k, bounded:
 // 8e). Residual blocks per stage k: per follower its pair stage (FollowerStageCost: 8b, J_O,
-// J_C, 8d to robot 0, 8f), then 8d with each pair's widened radius between every two
-// robots at p_{., k+1} (FollowerSafeDistances), then J_U per robot (k >= 1).
+// J_C, 8d to robot 0, 8f), then J_O beyond the 0-f pairs' (nmpc.swarm_observability_pairs:
+// all with the form sum: a FollowerPairObservabilityCost per follower pair; the form soft_min:
+// one SwarmObservabilitySoftMin over the pairs, J_O then left out of the pair stages), then
+// 8d with each pair's widened radius between every two robots at p_{., k+1}
+// (FollowerSafeDistances), then J_U per robot (k >= 1).
 #pragma once
 
 #include <memory>
@@ -24,6 +27,13 @@ class OrderedGroups;
 }  // namespace ceres
 
 namespace obsloc {
+
+// J_O (eq. 10) of the swarm's plan through the residuals the solver uses: the 0-f pairs'
+// ObservabilityCost on each follower's pair view of the inputs (which must be up to date
+// with u), and the follower pairs' FollowerPairObservabilityCost (form sum), or the stages'
+// SwarmObservabilitySoftMin (form soft_min); the sum of their squares over the horizon.
+double swarm_plan_observability_cost(const std::vector<std::unique_ptr<NmpcProblem>>& followers,
+                                     const std::vector<Eigen::VectorXd>& u, const NmpcParams& params);
 
 class SwarmNmpcCeresSolver {
  public:

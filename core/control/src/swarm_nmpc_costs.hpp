@@ -1,15 +1,18 @@
 // The swarm NMPC's residuals (swarm_nmpc.hpp): the pair NMPC's residuals (nmpc_costs.hpp)
-// read through the swarm's blocks. Stage k has one input block u_k = [v_0, .., v_{M-1}] (2M)
-// (2 per robot: v_0k, .., v_{M-1}k) and per follower f a position block p_fk; follower f's
-// pair input is [v_0k, v_fk].
+// read through the swarm's blocks, 8d between followers, and J_O over the follower pairs.
+// Stage k has one input u_k = [v_0, .., v_{M-1}] (2M) in M blocks of 2 (v_0k, .., v_{M-1}k)
+// and per follower f a position block p_fk; follower f's pair input is [v_0k, v_fk].
 #pragma once
 
 #include <memory>
 #include <vector>
 
 #include <ceres/cost_function.h>
+#include <ceres/sized_cost_function.h>
 
 #include "nmpc_costs.hpp"
+#include "nmpc_problem.hpp"
+#include "obsloc/model/swarm.hpp"
 
 namespace obsloc {
 
@@ -45,6 +48,51 @@ class FollowerSafeDistances final : public ceres::CostFunction {
   int followers_;
   const std::vector<double>& radius_;
   double weight_;
+};
+
+// J_O (eq. 10) of the follower pair k-l: sqrt(w_O) a_O / (|f_O^{kl}| / d_kl^n + eps_O),
+// f_O^{kl} of model/observability.hpp (eq. 6 for the pair's relative state, written through
+// x_0k and x_0l), d_kl = ||p_0l - p_0k||, n = nmpc.observability_distance_power: the 0-f
+// pairs' ObservabilityCost for two followers. psi_0k and psi_0l (their R) are read from the
+// followers' step data. Parameters, all of one stage: the positions of x_0k and x_0l (the
+// followers' position blocks), then v_k and v_l.
+class FollowerPairObservabilityCost final : public ceres::SizedCostFunction<1, 2, 2, 2, 2> {
+ public:
+  FollowerPairObservabilityCost(const NmpcStepData& k, const NmpcStepData& l, double a_O,
+                                double eps_O, double w_O, int distance_power);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  const NmpcStepData& k_;
+  const NmpcStepData& l_;
+  double a_O_, eps_O_, sqrt_w_;
+  int power_;
+};
+
+// J_O where the least observable pair dominates (nmpc.swarm_observability_form: soft_min):
+// at stage k, with c_q = a_O / (|g_q| + eps_O) eq. 10's term of pair q (g = f_O / d^n of the
+// 0-f pair, f_O^{kl} / d^n of the follower pair) and N = ||c||_2p = (sum_q c_q^2p)^(1/2p),
+// one residual per pair r_q = sqrt(w_O) c_q (c_q / N)^(p - 1), so that sum_q r_q^2 =
+// w_O N^2: the L_2p norm of the stage's terms, a soft maximum of them (a soft minimum of the
+// observability), tending to w_O max_q c_q^2 (eq. 10 on the least observable pair alone) as
+// p grows. p = 1: r_q = sqrt(w_O) c_q, the sum form's residuals themselves. One residual
+// per pair keeps Gauss-Newton's J^T J of rank #pairs a stage (the one residual
+// sqrt(w_O) N would give it rank 1). Parameters: p_1k, .., p_{M-1}k, then v_0k, ..,
+// v_{M-1}k; `followers` (follower f's step data at f - 1) outlive it.
+class SwarmObservabilitySoftMin final : public ceres::CostFunction {
+ public:
+  SwarmObservabilitySoftMin(std::vector<const NmpcStepData*> followers, std::vector<RobotPair> pairs,
+                            double a_O, double eps_O, double w_O, int distance_power, double p);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  std::vector<const NmpcStepData*> followers_;
+  std::vector<RobotPair> pairs_;
+  double a_O_, eps_O_, sqrt_w_;
+  int power_;
+  double p_;
 };
 
 }  // namespace obsloc

@@ -352,6 +352,15 @@ Config read_config(const Reader& r) {
   n.w_O = r.number("nmpc.w_O", 0.0, 1e9);
   n.w_U = r.number("nmpc.w_U", 0.0, 1e9);
   n.observability_distance_power = r.integer("nmpc.observability_distance_power", 0, 3);
+  n.swarm_observability_pairs = r.choice("nmpc.swarm_observability_pairs", {"star", "all"});
+  if (n.swarm_observability_pairs == "all" && (c.sim.range_pairs != "all" || c.estimator.swarm != "joint")) {
+    r.fail("nmpc.swarm_observability_pairs", r.value("nmpc.swarm_observability_pairs"),
+           fmt::format("needs sim.range_pairs: all and estimator.swarm: joint (here {} and {}): "
+                       "a follower pair's range is fused only then",
+                       c.sim.range_pairs, c.estimator.swarm));
+  }
+  n.swarm_observability_form = r.choice("nmpc.swarm_observability_form", {"sum", "soft_min"});
+  n.swarm_observability_p = r.number("nmpc.swarm_observability_p", 1.0, 64.0);
   n.w_C_follows_trace_P = r.boolean("nmpc.w_C_follows_trace_P");
   n.x_lower = r.vec3("nmpc.x_lower", -1e6, 1e6);
   n.x_upper = r.vec3("nmpc.x_upper", -1e6, 1e6);

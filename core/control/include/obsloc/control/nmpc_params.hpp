@@ -19,6 +19,13 @@ struct NmpcParams {
   double w_O = defaults::nmpc::w_O;
   // J_O on f_O / d^k; 0 = eq. 10 as printed (nmpc_costs.hpp)
   int observability_distance_power = defaults::nmpc::observability_distance_power;
+  // The swarm NMPC's J_O (M > 2; the pair's NMPC ignores these; docs/swarm-nmpc.md): over
+  // the pairs "star" (0-f, each on its f_O) or "all" (also every follower pair k-l, on its
+  // f_O^{kl}); "sum": eq. 10 per pair, summed; "soft_min": per stage the L_2p norm of the
+  // pairs' eq. 10 terms, p = swarm_observability_p, so that the least observable pair dominates.
+  std::string swarm_observability_pairs = defaults::nmpc::swarm_observability_pairs;
+  std::string swarm_observability_form = defaults::nmpc::swarm_observability_form;
+  double swarm_observability_p = defaults::nmpc::swarm_observability_p;
   // J_C (eq. 11): w_C * ||p_k - p~_k||^2; the task sets w_C (0 when there is none).
   // Remark 3: w_C scaled by tr(P0) / tr(P), capped at w_C
   bool w_C_follows_trace_P = defaults::nmpc::w_C_follows_trace_P;

@@ -3,8 +3,10 @@
 //
 // Stage k has the input u_k = [v_0, v_1, .., v_{M-1}] (2M body velocities) and, per
 // follower f, the position p_fk of its relative state x_0f (multiple shooting, as the pair's
-// NMPC). J = sum over the 0-f pairs of J_O (eq. 10, the pair's term) + J_C (eq. 11, each
-// follower its slot of a regular polygon around robot 0) + J_U (eq. 12, on all 2M inputs),
+// NMPC). J = J_O (eq. 10: by default the pair's term summed over the 0-f pairs; optionally
+// also over the follower pairs k-l, and as a per-stage soft minimum over the pairs:
+// nmpc.swarm_observability_*) + J_C (eq. 11, each follower its slot of a regular polygon
+// around robot 0) + J_U (eq. 12, on all 2M inputs),
 // under 8b and 8f per follower, 8c per follower, 8d between every two robots (0-f and f-g,
 // each radius widened by the uncertainty of the estimates it is planned from), 8e on every
 // input. Each follower's terms are the pair NMPC's own residuals on its pair
@@ -46,9 +48,10 @@ class SwarmNmpcController {
   SwarmNmpcController& operator=(const SwarmNmpcController&) = delete;
 
   // Every robot's body velocity [v^x, v^y, 0] for the next step (u_0 of the plan, 8e-clipped);
-  // a failed solve flies the moved previous plan (status.fallback). status.f_O: the 0-f
-  // pair's f_O (eq. 6, estimate and command) of the smallest magnitude; the violations:
-  // the largest over every follower and pair.
+  // a failed solve flies the moved previous plan (status.fallback). status.f_O: of the pairs
+  // J_O covers (0-f, and k-l with swarm_observability_pairs: all), the f_O (eq. 6, estimate
+  // and command) of the smallest magnitude; the violations: the largest over every follower
+  // and pair.
   std::vector<BodyVelocity> command(const SwarmControllerInput& in, ControllerStatus& status);
 
   // The solve of command() without the fallback (benchmarks).
@@ -59,7 +62,8 @@ class SwarmNmpcController {
   // Follower f's planned states x_0..x_N (f = 1..M-1) and the swarm's inputs u_0..u_{N-1}.
   const std::vector<Eigen::Vector3d>& planned_states(int follower) const;
   const std::vector<Eigen::VectorXd>& planned_inputs() const { return u_; }
-  // J_O of the plan, summed over the 0-f pairs.
+  // J_O of the plan (its form as nmpc.swarm_observability_*); each follower's pair view of
+  // the inputs must be up to date (it is after command()).
   double plan_observability_cost() const;
 
  private:
