@@ -113,12 +113,12 @@ BENCHMARK(BM_NmpcStep)->Arg(25)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kM
 // controller seeing the true relative states), one iteration a step. Arg: M robots. Counters
 // over the loop's steps: the median and p99 of one command() (ms), and the mean time of
 // Ceres' parts of a solve (ms).
-void BM_SwarmNmpc(benchmark::State& state) {
+void swarm_nmpc_loop(benchmark::State& state, const obsloc::NmpcParams& params) {
   const auto& c = config();
   const int M = static_cast<int>(state.range(0));
   const obsloc::RangeSchedule schedule(obsloc::ranging_pairs(M, "all"), c.sim.range_period_steps);
-  obsloc::SwarmSimulator sim(c.sim, M, schedule, c.nmpc.d_safe, 1);
-  obsloc::SwarmNmpcController nmpc(c.nmpc, M, c.trial.dt);
+  obsloc::SwarmSimulator sim(c.sim, M, schedule, params.d_safe, 1);
+  obsloc::SwarmNmpcController nmpc(params, M, c.trial.dt);
   obsloc::ControllerStatus status;
   obsloc::SwarmControllerInput in;
   std::vector<double> ms;
@@ -151,7 +151,22 @@ void BM_SwarmNmpc(benchmark::State& state) {
   state.counters["median_ms"] = quantile(0.5);
   state.counters["p99_ms"] = quantile(0.99);
 }
+void BM_SwarmNmpc(benchmark::State& state) { swarm_nmpc_loop(state, config().nmpc); }
 BENCHMARK(BM_SwarmNmpc)->Arg(3)->Arg(5)->Arg(8)->Iterations(4000)->Unit(benchmark::kMillisecond);
+
+// The same with J_O over every pair (nmpc.swarm_observability_pairs: all). Args: M robots,
+// the form (0: sum, 1: soft_min with the default p).
+void BM_SwarmNmpcAllPairs(benchmark::State& state) {
+  obsloc::NmpcParams params = config().nmpc;
+  params.swarm_observability_pairs = "all";
+  params.swarm_observability_form = state.range(1) == 0 ? "sum" : "soft_min";
+  swarm_nmpc_loop(state, params);
+}
+BENCHMARK(BM_SwarmNmpcAllPairs)
+    ->ArgsProduct({{3, 5, 8}, {0, 1}})
+    ->ArgNames({"M", "soft_min"})
+    ->Iterations(4000)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
