@@ -58,13 +58,15 @@ set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES
 
 # The Python suites (analysis, CLI end-to-end) run with the project venv's pytest, one ctest
 # entry per file so that `ctest -j` spreads them over the cores (the longest first: COST).
+# They import this checkout's obsloc_analysis (PYTHONPATH), not the one the venv's editable
+# install names (another worktree's, when the venv is shared).
 set(OBSLOC_PYTEST ${OBSLOC_VENV}/bin/python -m pytest -q -p no:cacheprovider)
 file(GLOB OBSLOC_PYTEST_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
 foreach(py ${OBSLOC_PYTEST_FILES})
   get_filename_component(name ${py} NAME_WE)
   add_test(NAME pytest.${name} COMMAND ${OBSLOC_PYTEST} ${py} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties(pytest.${name} PROPERTIES TIMEOUT 900 COST 100 LABELS pytest ENVIRONMENT
-    "OBSLOC_BUILD_DIR=${CMAKE_BINARY_DIR};OBSLOC_LCMTYPES_PYTHON=${OBSLOC_LCMTYPES_PYTHON_DIR}")
+    "OBSLOC_BUILD_DIR=${CMAKE_BINARY_DIR};OBSLOC_LCMTYPES_PYTHON=${OBSLOC_LCMTYPES_PYTHON_DIR};PYTHONPATH=${CMAKE_SOURCE_DIR}/analysis/src")
   # The live suites run processes paced on the wall clock and count what they deliver: alone.
   if(name MATCHES "live")
     set_tests_properties(pytest.${name} PROPERTIES RUN_SERIAL TRUE)

@@ -163,6 +163,49 @@ def test_bad_summaries_name_file_line_and_value(tmp_path, edit, expected):
         assert s in str(e.value), str(e.value)
 
 
+SWARM_HEADER = ("controller,trial,seed,robots,estimator,range_pairs,converged,t_conv_slowest,"
+                "rmse_pooled_x,rmse_pooled_y,rmse_pooled_psi,nees_mean,min_distance")
+
+
+def swarm_campaign(directory: Path, rows, duration=40.0, d_safe=0.1):
+    """A swarm campaign (obsloc campaign --robots 3): rows (trial seed, t_conv_slowest or None
+    (a follower never converged), pooled x, pooled y, min distance)."""
+    directory.mkdir(parents=True)
+    (directory / "campaign.json").write_text(json.dumps(
+        {"config_yaml": f"trial:\n  dt: 0.01\n  duration: {duration}\nnmpc:\n  d_safe: {d_safe}\n"}))
+    lines = [SWARM_HEADER]
+    for k, (seed, t, x, y, closest) in enumerate(rows):
+        conv = t is not None
+        lines.append(f"nmpc,{k},{seed},3,joint,all,{int(conv)},{t if conv else ''},{x},{y},0.01,"
+                     f"3.1,{closest}")
+    (directory / "summary.csv").write_text("\n".join(lines) + "\n")
+    return directory
+
+
+def test_swarm_campaigns_pair_on_the_slowest_follower_and_report_min_distance(tmp_path):
+    a_rows = [(100 + k, 2.0 + 0.1 * k, 0.03, 0.04, 0.3 + 0.01 * k) for k in range(20)]
+    # B: two trials closer than d_safe (0.05, 0.08 m), one with a follower that never converged.
+    b_rows = [(s, t + 0.5, x, y, c) for s, t, x, y, c in a_rows]
+    b_rows[3] = (103, None, 0.03, 0.04, 0.05)
+    b_rows[7] = (107, 2.4, 0.03, 0.04, 0.08)
+    a = compare.read_trials("A", [swarm_campaign(tmp_path / "a", a_rows)], "nmpc")
+    b = compare.read_trials("B", [swarm_campaign(tmp_path / "b", b_rows, duration=30.0)], "nmpc")
+    assert a.rmse == pytest.approx(np.full(20, 0.05))  # hypot of the pooled x and y
+    assert b.t_slow[3] == 30.0  # the trial's duration when a follower never converged
+    res = compare.compare(a, b, resamples=500)
+    assert (res["converged"]["a"], res["converged"]["b"]) == (20, 19)
+    closest = stat(res, "min distance, closest trial")
+    assert (closest["a"], closest["b"]) == (pytest.approx(0.3), pytest.approx(0.05))
+    closer = stat(res, "trials closer than d_safe")
+    assert (closer["a"], closer["b"], closer["diff"]) == (0, 2, 2)
+    assert "| trials closer than d_safe | 0 | 2 | +2 |" in compare.markdown(res)
+    # Without min_distance (an older summary) the rows are left out, nothing else changes.
+    p = tmp_path / "a" / "summary.csv"
+    p.write_text("\n".join(",".join(l.split(",")[:-1]) for l in p.read_text().splitlines()) + "\n")
+    res = compare.compare(compare.read_trials("A", [tmp_path / "a"], "nmpc"), b, resamples=500)
+    assert not any(r["name"].startswith("min distance") for r in res["stats"])
+
+
 def test_unpaired_duplicate_and_missing_inputs_are_refused(tmp_path):
     rows = rng_rows(10, 11)
     a = compare.read_trials("A", [campaign(tmp_path / "a", rows)], "nmpc")

@@ -10,7 +10,15 @@ McNemar's exact test on the discordant pairs.
 
 Per trial: ``converged``; ``t_slow``, the slowest axis' convergence time (an axis that never
 converged counts as the trial's duration); ``rmse``, the position RMSE of the last 5 s,
-``hypot(rmse_last5_x, rmse_last5_y)``; ``solve_ms_median``.
+``hypot(rmse_last5_x, rmse_last5_y)``; ``solve_ms_median``; ``min_distance``, how close the
+robots came in truth (with the campaign's ``nmpc.d_safe``: trials closer than it).
+
+A swarm campaign (``obsloc campaign --robots M``, M > 2; its summary.csv has
+``t_conv_slowest`` and ``rmse_pooled_*``) pairs the same way: ``converged`` means every
+follower converged, ``t_slow`` is the slowest follower's slowest axis (``t_conv_slowest``;
+the trial's duration when a follower never converged), ``rmse`` the trial's last-5-s
+position RMSE pooled over its followers, ``hypot(rmse_pooled_x, rmse_pooled_y)``, and
+``min_distance`` the closest any two robots came.
 """
 
 from __future__ import annotations
@@ -39,6 +47,8 @@ class Trials:
     t_slow: np.ndarray      # s
     rmse: np.ndarray        # m
     solve_ms: np.ndarray    # ms (nan where the controller has no solver)
+    min_distance: np.ndarray  # m (nan where the summary has no min_distance)
+    d_safe: np.ndarray      # m, the trial's campaign's nmpc.d_safe (nan if not in its config)
 
 
 def _number(path: Path, line: int, column: str, text: str, allow_empty: bool) -> float:
@@ -57,7 +67,7 @@ def _number(path: Path, line: int, column: str, text: str, allow_empty: bool) ->
     return value
 
 
-def _duration(directory: Path) -> float:
+def _duration_and_d_safe(directory: Path) -> Tuple[float, float]:
     path = directory / "campaign.json"
     try:
         meta = json.loads(path.read_text())
@@ -69,22 +79,31 @@ def _duration(directory: Path) -> float:
         raise CompareError(f"{path}: no trial.duration in its config_yaml ({e})") from None
     if not math.isfinite(duration) or duration <= 0.0:
         raise CompareError(f"{path}: trial.duration {duration} is not a positive number")
-    return duration
+    try:
+        d_safe = float(cfg["nmpc"]["d_safe"])
+    except (ValueError, KeyError, TypeError):
+        d_safe = math.nan
+    if not (d_safe >= 0.0 and math.isfinite(d_safe)):
+        d_safe = math.nan
+    return duration, d_safe
 
 
 _AXES = ("t_conv_x", "t_conv_y", "t_conv_psi")
 _NEEDED = ("controller", "seed", "converged", "rmse_last5_x", "rmse_last5_y") + _AXES
+# A swarm campaign's summary.csv (sim.robots > 2).
+_NEEDED_SWARM = ("controller", "seed", "converged", "t_conv_slowest", "rmse_pooled_x",
+                 "rmse_pooled_y")
 
 
 def read_trials(label: str, directories: Sequence[Path], controller: str) -> Trials:
     """The controller's trials in the campaign directories (several campaign seeds make one
     set-up)."""
     keys: List[str] = []
-    conv, slow, rmse, solve = [], [], [], []
+    conv, slow, rmse, solve, closest, safe = [], [], [], [], [], []
     where: Dict[str, str] = {}
     for d in directories:
         d = Path(d)
-        duration = _duration(d)
+        duration, d_safe = _duration_and_d_safe(d)
         path = d / "summary.csv"
         try:
             f = open(path, newline="")
@@ -95,9 +114,11 @@ def read_trials(label: str, directories: Sequence[Path], controller: str) -> Tri
             header = next(reader, None)
             if not header:
                 raise CompareError(f"{path}: empty file (no header)")
-            missing = [c for c in _NEEDED if c not in header]
+            swarm = all(c in header for c in _NEEDED_SWARM)
+            missing = [c for c in (_NEEDED_SWARM if swarm else _NEEDED) if c not in header]
             if missing:
-                raise CompareError(f"{path}:1: no column {', '.join(missing)}")
+                raise CompareError(f"{path}:1: no column {', '.join(missing)} (nor the swarm "
+                                   f"columns {', '.join(_NEEDED_SWARM)})")
             col = {name: i for i, name in enumerate(header)}
             for cells in reader:
                 line = reader.line_num
@@ -116,18 +137,24 @@ def read_trials(label: str, directories: Sequence[Path], controller: str) -> Tri
                 flag = cells[col["converged"]].strip()
                 if flag not in ("0", "1"):
                     raise CompareError(f"{path}:{line}: column 'converged': '{flag}' is not 0 or 1")
-                times = [_number(path, line, a, cells[col[a]], allow_empty=True) for a in _AXES]
+                times = [_number(path, line, a, cells[col[a]], allow_empty=True)
+                         for a in (("t_conv_slowest",) if swarm else _AXES)]
+                rx, ry = ("rmse_pooled_x", "rmse_pooled_y") if swarm else ("rmse_last5_x", "rmse_last5_y")
                 keys.append(key)
                 conv.append(flag == "1")
                 slow.append(max(duration if math.isnan(t) else t for t in times))
-                rmse.append(math.hypot(_number(path, line, "rmse_last5_x", cells[col["rmse_last5_x"]], False),
-                                       _number(path, line, "rmse_last5_y", cells[col["rmse_last5_y"]], False)))
+                rmse.append(math.hypot(_number(path, line, rx, cells[col[rx]], False),
+                                       _number(path, line, ry, cells[col[ry]], False)))
+                closest.append(_number(path, line, "min_distance", cells[col["min_distance"]], True)
+                               if "min_distance" in col else math.nan)
+                safe.append(d_safe)
                 solve.append(_number(path, line, "solve_ms_median", cells[col["solve_ms_median"]], True)
                              if "solve_ms_median" in col else math.nan)
     if not keys:
         raise CompareError(f"{label}: no trials of controller '{controller}' in "
                            f"{', '.join(map(str, directories))}")
-    return Trials(label, keys, np.array(conv), np.array(slow), np.array(rmse), np.array(solve))
+    return Trials(label, keys, np.array(conv), np.array(slow), np.array(rmse), np.array(solve),
+                  np.array(closest), np.array(safe))
 
 
 def pair(a: Trials, b: Trials) -> Tuple[Trials, Trials]:
@@ -147,7 +174,7 @@ def pair(a: Trials, b: Trials) -> Tuple[Trials, Trials]:
                            " (run both on the same campaign seeds and trial counts)")
     order = np.array([index_b[k] for k in a.keys])
     b = Trials(b.label, list(a.keys), b.converged[order], b.t_slow[order], b.rmse[order],
-               b.solve_ms[order])
+               b.solve_ms[order], b.min_distance[order], b.d_safe[order])
     return a, b
 
 
@@ -203,6 +230,19 @@ def compare(a: Trials, b: Trials, resamples: int = 10000, seed: int = 1) -> Dict
         rows.append(dict(name=f"pooled RMSE, the {m} trials both converged", unit="m", digits=3,
                          a=float(_pooled(ra)), b=float(_pooled(rb)),
                          diff=float(_pooled(rb) - _pooled(ra)), ci=[float(lo), float(hi)]))
+    if np.isfinite(a.min_distance).all() and np.isfinite(b.min_distance).all():
+        # How close the robots came in truth: the closest trial, and (with the campaigns'
+        # d_safe) the trials closer than d_safe.
+        closer = [("min distance, closest trial", "m", 3, lambda v, s: v.min(axis=-1))]
+        if np.isfinite(a.d_safe).all() and np.isfinite(b.d_safe).all():
+            closer.append(("trials closer than d_safe", "", 0, lambda v, s: (v < s).sum(axis=-1)))
+        for name, unit, digits, stat in closer:
+            sa = float(stat(a.min_distance, a.d_safe))
+            sb = float(stat(b.min_distance, b.d_safe))
+            boot = stat(b.min_distance[draws], b.d_safe[draws]) - stat(a.min_distance[draws], a.d_safe[draws])
+            lo, hi = np.percentile(boot, [2.5, 97.5])
+            rows.append(dict(name=name, unit=unit, digits=digits, a=sa, b=sb, diff=sb - sa,
+                             ci=[float(lo), float(hi)]))
     only_a = int((a.converged & ~b.converged).sum())
     only_b = int((b.converged & ~a.converged).sum())
     solve = None
