@@ -389,10 +389,12 @@ TEST(SwarmNmpc, FollowerPairTermsMakeTheFollowerPairsObservable) {
 }
 
 // At p = 1 the soft minimum's residuals are the sum form's, J_O moved out of the pair stages
-// into one block a stage: the same problem, so the same solve up to rounding.
+// into one block a stage: the same problem, so the same solve up to rounding, and the same
+// J_O reported (CONTROLLER_STATUS' cost_observability, through each form's residuals).
 TEST(SwarmNmpc, SoftMinimumAtPOneSolvesTheSumFormsProblem) {
-  for (int M : {3, 5}) {
+  for (int M : {3, 5, 8}) {
     std::vector<std::vector<BodyVelocity>> commands;
+    std::vector<double> j_o;
     for (const std::string form : {"sum", "soft_min"}) {
       Config c = default_config();
       c.nmpc.swarm_observability_pairs = "all";
@@ -411,9 +413,12 @@ TEST(SwarmNmpc, SoftMinimumAtPOneSolvesTheSumFormsProblem) {
         in.step = k;
         commands.push_back(ctrl.command(in, status));
         EXPECT_FALSE(status.fallback);
+        j_o.push_back(status.cost_observability);
       }
     }
     for (std::size_t k = 0; k < 3; ++k) {
+      EXPECT_GT(j_o[k], 0.0);
+      EXPECT_NEAR(j_o[k + 3], j_o[k], 1e-6 * j_o[k]) << "M = " << M << ", step " << k;
       for (int r = 0; r < M; ++r) {
         EXPECT_LT((commands[k][static_cast<std::size_t>(r)] - commands[k + 3][static_cast<std::size_t>(r)]).norm(), 1e-8)
             << "M = " << M << ", step " << k << ", robot " << r;

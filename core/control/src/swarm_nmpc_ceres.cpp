@@ -149,14 +149,15 @@ double swarm_plan_observability_cost(const std::vector<std::unique_ptr<NmpcProbl
     for (const auto& problem : followers) j += plan_observability_cost(*problem, params);
   }
   const std::vector<SwarmObservabilityTerm> terms = swarm_observability_terms(followers, params);
+  std::vector<double> residuals;
   for (int k = 0; k < params.horizon; ++k) {
     for (const SwarmObservabilityTerm& term : terms) {
       std::vector<const double*> blocks;
       for (int f : term.positions) blocks.push_back(followers[static_cast<std::size_t>(f - 1)]->plan().x[k].data());
       for (int r : term.velocities) blocks.push_back(u[static_cast<std::size_t>(k)].data() + 2 * r);
-      double r = 0.0;
-      term.cost->Evaluate(blocks.data(), &r, nullptr);
-      j += r * r;
+      residuals.assign(static_cast<std::size_t>(term.cost->num_residuals()), 0.0);  // soft_min: one a pair
+      term.cost->Evaluate(blocks.data(), residuals.data(), nullptr);
+      for (double r : residuals) j += r * r;
     }
   }
   return j;
