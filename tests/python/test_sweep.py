@@ -169,7 +169,9 @@ def test_the_sweep_report_pairs_every_cell_with_the_baseline(swept, tmp_path):
     md = (swept / "comparison.md").read_text()
     assert f"## {CELLS[1]}" in md and f"## {CELLS[0]}" not in md
     figs = sorted(p.name for p in (swept / "figures").glob("sweep_*.png"))
-    assert len(figs) == 6 and "sweep_slowest-axis_t_conv_mean_sim.range_noise_std.png" in figs
+    # A figure per statistic of obsloc-compare's table, the closest approach among them.
+    assert len(figs) == 8 and "sweep_slowest-axis_t_conv_mean_sim.range_noise_std.png" in figs
+    assert "sweep_min_distance_closest_trial_sim.range_noise_std.png" in figs
     r = subprocess.run([str(REPORT), str(tmp_path)], capture_output=True, text=True)
     assert r.returncode == 2 and "sweep.json: no such file" in r.stderr
 
