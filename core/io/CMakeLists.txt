@@ -11,6 +11,7 @@ add_library(obsloc_io STATIC
   src/config.cpp
   src/csv_cells.cpp
   src/estimates_csv.cpp
+  src/json_file.cpp
   src/event_log.cpp
   src/flight_log.cpp
   src/lcm_bus.cpp

@@ -26,6 +26,7 @@
 #include "obsloc/app/swarm_trial.hpp"
 #include "obsloc/app/trial.hpp"
 #include "obsloc/io/atomic_file.hpp"
+#include "obsloc/io/json_file.hpp"
 
 namespace obsloc {
 namespace fs = std::filesystem;
@@ -44,14 +45,6 @@ fs::path log_path(const fs::path& dir, const std::string& ctrl, int k) {
   return dir / "logs" / ctrl / (trial_name(k) + ".lcmlog");
 }
 
-std::string read_file(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(fmt::format("{}: cannot read", path.string()));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 ojson setup_json(const LoadedConfig& config, const CampaignSpec& spec) {
   ojson j;
   j["config_yaml"] = config.yaml;
@@ -61,13 +54,7 @@ ojson setup_json(const LoadedConfig& config, const CampaignSpec& spec) {
   return j;
 }
 
-ojson read_json(const fs::path& path) {
-  try {
-    return ojson::parse(read_file(path));
-  } catch (const ojson::parse_error& e) {
-    throw std::runtime_error(fmt::format("{}: not valid JSON: {}", path.string(), e.what()));
-  }
-}
+ojson read_json(const fs::path& path) { return read_json_file(path.string()); }
 
 // What differs between two set-ups, for the refusal message.
 std::string setup_difference(const ojson& a, const ojson& b) {

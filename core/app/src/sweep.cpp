@@ -24,6 +24,7 @@
 #include "obsloc/app/sweep_table.hpp"
 #include "obsloc/app/trial.hpp"
 #include "obsloc/io/atomic_file.hpp"
+#include "obsloc/io/json_file.hpp"
 
 namespace obsloc {
 namespace fs = std::filesystem;
@@ -35,18 +36,6 @@ constexpr const char* kDefinitionFile = "sweep.json";
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
-ojson read_definition(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(fmt::format("{}: cannot read", path.string()));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  try {
-    return ojson::parse(ss.str());
-  } catch (const ojson::parse_error& e) {
-    throw std::runtime_error(fmt::format("{}: not valid JSON: {}", path.string(), e.what()));
-  }
 }
 
 // Removes the DIR/cells/<cell>/seed-<S> directories that the plan does not have (--force),
@@ -93,7 +82,7 @@ void prepare_sweep_directory(const std::string& dir_name, const SweepPlan& plan,
   const ojson here = definition_json(plan);
   const fs::path path = dir / kDefinitionFile;
   if (fs::exists(path)) {
-    const std::string diff = definition_difference(read_definition(path), here);
+    const std::string diff = definition_difference(read_json_file(path.string()), here);
     if (!diff.empty()) {
       if (!force) {
         throw std::runtime_error(fmt::format(
@@ -118,7 +107,7 @@ void prepare_sweep_directory(const std::string& dir_name, const SweepPlan& plan,
 SweepPlan read_sweep_plan(const std::string& dir) {
   const fs::path path = fs::path(dir) / kDefinitionFile;
   if (!fs::exists(path)) throw std::runtime_error(fmt::format("{}: not a sweep directory (no {})", dir, kDefinitionFile));
-  const ojson j = read_definition(path);
+  const ojson j = read_json_file(path.string());
   try {
     return plan_sweep(definition_from_json(j, path.string()));
   } catch (const std::invalid_argument& e) {

@@ -19,6 +19,7 @@
 #include "obsloc/app/sweep.hpp"
 #include "obsloc/app/sweep_table.hpp"
 #include "obsloc/io/atomic_file.hpp"
+#include "obsloc/io/json_file.hpp"
 
 namespace obsloc {
 namespace fs = std::filesystem;
@@ -151,14 +152,7 @@ int slurm_task_trials_finished(const SweepPlan& plan, const std::string& sweep_d
 ojson read_slurm_record(const std::string& sweep_dir) {
   const fs::path path = fs::path(sweep_dir) / kRecordFile;
   if (!fs::exists(path)) return ojson();
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  try {
-    return ojson::parse(ss.str());
-  } catch (const ojson::parse_error& e) {
-    throw std::runtime_error(fmt::format("{}: not valid JSON: {}", path.string(), e.what()));
-  }
+  return read_json_file(path.string());
 }
 
 std::string array_ranges(const std::vector<int>& tasks) {
