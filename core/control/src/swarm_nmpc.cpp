@@ -276,3 +276,44 @@ void SwarmNmpcController::fill_violations(ControllerStatus& status) const {
 }
 
 }  // namespace obsloc
+
+namespace obsloc {
+
+// Copied into the storage the solver's blocks point at; each follower's warm start told the
+// step, as a solve would.
+void SwarmNmpcController::set_plan(const std::vector<std::vector<Eigen::Vector3d>>& x,
+                                   const std::vector<Eigen::VectorXd>& u, std::int64_t step) {
+  const std::size_t followers = problems_.size();
+  const auto n = static_cast<std::size_t>(params_.horizon);
+  if (x.size() != followers || u.size() != n) {
+    throw std::invalid_argument("swarm NMPC: set_plan of " + std::to_string(x.size()) +
+                                " followers and " + std::to_string(u.size()) + " stages; expected " +
+                                std::to_string(followers) + " and " + std::to_string(n));
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    if (u[k].size() != 2 * robots_ || !u[k].allFinite()) {
+      throw std::invalid_argument("swarm NMPC: set_plan: input " + std::to_string(k) +
+                                  " is not " + std::to_string(2 * robots_) + " finite velocities");
+    }
+  }
+  for (std::size_t f = 0; f < followers; ++f) {
+    if (x[f].size() != n + 1) {
+      throw std::invalid_argument("swarm NMPC: set_plan: follower " + std::to_string(f + 1) + " has " +
+                                  std::to_string(x[f].size()) + " states; expected " + std::to_string(n + 1));
+    }
+    for (std::size_t k = 0; k <= n; ++k) {
+      if (!x[f][k].allFinite()) {
+        throw std::invalid_argument("swarm NMPC: set_plan: follower " + std::to_string(f + 1) +
+                                    "'s state " + std::to_string(k) + " is not finite");
+      }
+    }
+  }
+  for (std::size_t f = 0; f < followers; ++f) {
+    std::copy(x[f].begin(), x[f].end(), problems_[f]->plan().x.begin());
+    warm_starts_[f]->made_at(step);
+  }
+  for (std::size_t k = 0; k < n; ++k) u_[k] = u[k];
+  to_pair_inputs();
+}
+
+}  // namespace obsloc

@@ -66,6 +66,13 @@ class SwarmNmpcController {
   // the inputs must be up to date (it is after command()).
   double plan_observability_cost() const;
 
+  // Replaces the plan, made at control step `step` (benchmarks: a second controller solves
+  // from another's warm start): x[f - 1] follower f's states x_0..x_N (f = 1..M-1), u the
+  // swarm's inputs u_0..u_{N-1} (2M each); x_0 is overwritten by the next solve. Throws
+  // std::invalid_argument for a plan of another shape or with a non-finite entry.
+  void set_plan(const std::vector<std::vector<Eigen::Vector3d>>& x,
+                const std::vector<Eigen::VectorXd>& u, std::int64_t step);
+
  private:
   Eigen::VectorXd safe_first_command(const SwarmControllerInput& in) const;
   void to_pair_inputs();    // u_ -> each follower's pair view [v_0, v_f]
