@@ -166,7 +166,13 @@ NmpcSolveReport solve_nmpc_problem(ceres::Problem& problem,
   report.jacobian_ms = 1e3 * summary.jacobian_evaluation_time_in_seconds;
   report.linear_solver_ms = 1e3 * summary.linear_solver_time_in_seconds;
   report.termination = ceres::TerminationTypeToString(summary.termination_type);
-  report.cost = 2.0 * summary.final_cost;
+  // J at the returned plan: the cost of the last accepted iterate (iteration 0 is). Ceres'
+  // final_cost is the last iteration's, a rejected candidate's when the last step failed.
+  double final_cost = summary.initial_cost;
+  for (const ceres::IterationSummary& it : summary.iterations) {
+    if (it.step_is_successful) final_cost = it.cost;
+  }
+  report.cost = 2.0 * final_cost;
   const bool usable = summary.IsSolutionUsable();
   report.ok = usable && std::isfinite(report.cost);
   if (!usable) {
