@@ -63,6 +63,8 @@ TEST(BadInputConfig, WrongTypesAndShapes) {
       {"task:\n  scenario: 5\n", {"u.yaml:2:", "'task.scenario'", "'5' is not one of: localize, formation"}},
       {"nmpc:\n  line_search_interpolation: linear\n", {"u.yaml:2:", "'nmpc.line_search_interpolation'", "'linear' is not one of: cubic, quadratic"}},
       {"nmpc:\n  swarm_observability_form: min\n", {"u.yaml:2:", "'nmpc.swarm_observability_form'", "'min' is not one of: sum, soft_min"}},
+      {"nmpc:\n  swarm_solver: sparse\n", {"u.yaml:2:", "'nmpc.swarm_solver'", "'sparse' is not one of: stagewise, ceres"}},
+      {"sim:\n  robots: 3\nnmpc:\n  line_search_interpolation: cubic\n", {"u.yaml:4:", "'nmpc.line_search_interpolation'", "quadratically only"}},
       {"nmpc:\n  swarm_observability_pairs: every\n", {"u.yaml:2:", "'nmpc.swarm_observability_pairs'", "'every' is not one of: star, all"}},
       {"nmpc:\n  warm_start_states: rollout\n", {"u.yaml:2:", "'nmpc.warm_start_states'", "'rollout' is not one of: shift, roll_out"}},
       {"nmpc: 50\n", {"u.yaml:1:", "'nmpc'", "expected a mapping of keys, got 50"}},

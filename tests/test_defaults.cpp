@@ -131,6 +131,7 @@ const std::map<std::string, Field>& fields() {
       OBSLOC_FIELD(nmpc, nmpc, swarm_observability_pairs),
       OBSLOC_FIELD(nmpc, nmpc, swarm_observability_form),
       OBSLOC_FIELD(nmpc, nmpc, swarm_observability_p),
+      OBSLOC_FIELD(nmpc, nmpc, swarm_solver),
       OBSLOC_FIELD(nmpc, nmpc, w_U),
       OBSLOC_FIELD(nmpc, nmpc, w_C_follows_trace_P),
       OBSLOC_FIELD(nmpc, nmpc, x_lower),

@@ -305,33 +305,40 @@ struct SwarmTruthLoop {
     worst_term += worst;
   }
   void run(SwarmNmpcController& ctrl, double dt, int steps, const Task* task = nullptr) {
-    const int M = static_cast<int>(robots.size());
     ControllerStatus status;
     for (int k = 0; k < steps; ++k) {
-      SwarmControllerInput in;
-      in.step = k;
-      in.t = k * dt;
-      in.task = task;
-      for (int f = 1; f < M; ++f) {
-        in.estimates.push_back(relative(f));
-        in.covariances.push_back(Covariance::Identity() * 1e-3);
-      }
-      const auto u = ctrl.command(in, status);
+      const auto u = ctrl.command(input(k, dt, task), status);
       fallbacks += status.fallback ? 1 : 0;
-      observe(u);
-      for (int i = 0; i < M; ++i) {
-        Robot& rb = robots[static_cast<std::size_t>(i)];
-        const BodyVelocity& v = u[static_cast<std::size_t>(i)];
-        max_abs_command = std::max(max_abs_command, v.head<2>().cwiseAbs().maxCoeff());
-        const double c = std::cos(rb.yaw), s = std::sin(rb.yaw);
-        rb.x += dt * (c * v[0] - s * v[1]);
-        rb.y += dt * (s * v[0] + c * v[1]);
-      }
-      for (int a = 0; a < M; ++a) {
-        for (int b = a + 1; b < M; ++b) {
-          min_distance = std::min(min_distance, std::hypot(robots[b].x - robots[a].x,
-                                                           robots[b].y - robots[a].y));
-        }
+      advance(u, dt);
+    }
+  }
+  SwarmControllerInput input(int k, double dt, const Task* task = nullptr) const {
+    SwarmControllerInput in;
+    in.step = k;
+    in.t = k * dt;
+    in.task = task;
+    for (int f = 1; f < static_cast<int>(robots.size()); ++f) {
+      in.estimates.push_back(relative(f));
+      in.covariances.push_back(Covariance::Identity() * 1e-3);
+    }
+    return in;
+  }
+  // Every robot flies its command for dt; the distances and the pairs' terms recorded.
+  void advance(const std::vector<BodyVelocity>& u, double dt) {
+    const int M = static_cast<int>(robots.size());
+    observe(u);
+    for (int i = 0; i < M; ++i) {
+      Robot& rb = robots[static_cast<std::size_t>(i)];
+      const BodyVelocity& v = u[static_cast<std::size_t>(i)];
+      max_abs_command = std::max(max_abs_command, v.head<2>().cwiseAbs().maxCoeff());
+      const double c = std::cos(rb.yaw), s = std::sin(rb.yaw);
+      rb.x += dt * (c * v[0] - s * v[1]);
+      rb.y += dt * (s * v[0] + c * v[1]);
+    }
+    for (int a = 0; a < M; ++a) {
+      for (int b = a + 1; b < M; ++b) {
+        min_distance = std::min(min_distance, std::hypot(robots[b].x - robots[a].x,
+                                                         robots[b].y - robots[a].y));
       }
     }
   }
@@ -424,6 +431,69 @@ TEST(SwarmNmpc, SoftMinimumAtPOneSolvesTheSumFormsProblem) {
             << "M = " << M << ", step " << k << ", robot " << r;
       }
     }
+  }
+}
+
+// The stagewise solver (StageLeastSquares) runs Ceres' iteration on the same problem: along
+// a closed loop (the Ceres controller's commands flown), the stagewise controller is handed
+// the Ceres controller's plan before every step (set_plan: the one-iteration closed loop
+// amplifies rounding about 10-1000 times a step, so that two controllers on their own plans
+// part after a few steps, whichever two solvers), and every step's commands, iterations and
+// cost then agree with ceres::Solve's up to rounding; at M = 3, 5, 8, with the default J_O
+// and with J_O over every pair as a soft minimum, the formation task, one iteration and
+// more (the trust radius then moves between them), with and without the line search.
+TEST(SwarmNmpc, StagewiseSolverTakesCeresStepsOnTheSameProblem) {
+  struct Variant {
+    std::string name;
+    int robots, iterations, line_search;
+    bool all_pairs, formation;
+  };
+  const std::vector<Variant> variants = {
+      {"default M = 3", 3, 1, 4, false, false},    {"default M = 5", 5, 1, 4, false, false},
+      {"default M = 8", 8, 1, 4, false, false},    {"3 iterations M = 5", 5, 3, 4, false, false},
+      {"no line search M = 5", 5, 2, 0, false, false}, {"soft_min, formation M = 4", 4, 2, 4, true, true}};
+  for (const Variant& v : variants) {
+    Config c = default_config();
+    c.nmpc.max_iterations = v.iterations;
+    c.nmpc.line_search_iterations = v.line_search;
+    if (v.all_pairs) {
+      c.nmpc.swarm_observability_pairs = "all";
+      c.nmpc.swarm_observability_form = "soft_min";
+    }
+    c.task.scenario = v.formation ? "formation" : "localize";
+    const Task task(c.task);
+    NmpcParams ceres_params = c.nmpc, stagewise_params = c.nmpc;
+    ceres_params.swarm_solver = "ceres";
+    stagewise_params.swarm_solver = "stagewise";
+    SwarmNmpcController ceres(ceres_params, v.robots, c.trial.dt);
+    SwarmNmpcController stagewise(stagewise_params, v.robots, c.trial.dt);
+    SwarmTruthLoop loop;
+    for (int i = 0; i < v.robots; ++i) {
+      loop.robots.push_back({1.3 * std::cos(2.1 * i) + 0.2 * i, 1.6 * std::sin(1.4 * i), 0.8 * i - 1.0});
+    }
+    double worst_command = 0.0, worst_cost = 0.0;
+    int iterations_differ = 0;
+    for (int k = 0; k < 120; ++k) {
+      const SwarmControllerInput in = loop.input(k, c.trial.dt, v.formation ? &task : nullptr);
+      if (k > 0) {
+        std::vector<std::vector<Eigen::Vector3d>> x;
+        for (int f = 1; f < v.robots; ++f) x.push_back(ceres.planned_states(f));
+        stagewise.set_plan(x, ceres.planned_inputs(), k - 1);
+      }
+      ControllerStatus sc, ss;
+      const auto uc = ceres.command(in, sc);
+      const auto us = stagewise.command(in, ss);
+      ASSERT_FALSE(sc.fallback || ss.fallback) << v.name << ", step " << k;
+      for (int r = 0; r < v.robots; ++r) {
+        worst_command = std::max(worst_command, (uc[static_cast<std::size_t>(r)] - us[static_cast<std::size_t>(r)]).norm());
+      }
+      worst_cost = std::max(worst_cost, std::abs(ss.cost - sc.cost) / sc.cost);
+      iterations_differ += ss.iterations != sc.iterations ? 1 : 0;
+      loop.advance(uc, c.trial.dt);
+    }
+    EXPECT_LT(worst_command, 1e-5) << v.name << ": m/s";
+    EXPECT_LT(worst_cost, 1e-6) << v.name;
+    EXPECT_EQ(iterations_differ, 0) << v.name;
   }
 }
 

@@ -116,6 +116,8 @@ nmpc:
                                    #   L_2p norm of the pairs' eq. 10 terms: the least observable pair
                                    #   dominates; docs/swarm-nmpc.md)
   swarm_observability_p: 4.0       # p of soft_min, >= 1 (1: the sum's cost; large: the worst pair alone)
+  swarm_solver: stagewise          # M > 2: stagewise (Ceres' LM iteration on the stages' block-tridiagonal
+                                   #   normal equations, docs/swarm-nmpc.md) | ceres (ceres::Solve, as M = 2)
   w_U: 0.0           # eq. 12 input smoothing weight (the paper's runs use none)
   w_C_follows_trace_P: false   # Remark 3: scale w_C down while tr(P) is large
   x_lower: [-4.0, -4.0, -15.0]  # 8c: saturation of the initial state

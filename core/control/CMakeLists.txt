@@ -4,8 +4,10 @@
 # nmpc_costs (the residuals), nmpc_ceres (the Ceres back end), nmpc (the controller).
 # The swarm NMPC on the pair's parts: swarm_nmpc_costs (the pair residuals on the swarm's
 # blocks, 8d between followers, J_O of the follower pairs and its soft minimum),
-# swarm_nmpc_ceres, swarm_nmpc (the controller).
+# swarm_nmpc_solver (its problem on Ceres or on stage_least_squares, the block-tridiagonal
+# LM of block_tridiagonal), swarm_nmpc (the controller).
 add_library(obsloc_control STATIC
+  src/block_tridiagonal.cpp
   src/nmpc.cpp
   src/nmpc_ceres.cpp
   src/nmpc_costs.cpp
@@ -13,8 +15,9 @@ add_library(obsloc_control STATIC
   src/nmpc_warm_start.cpp
   src/random_controller.cpp
   src/safety_filter.cpp
+  src/stage_least_squares.cpp
   src/swarm_nmpc.cpp
-  src/swarm_nmpc_ceres.cpp
+  src/swarm_nmpc_solver.cpp
   src/swarm_nmpc_costs.cpp
   src/swarm_random_controller.cpp
   src/task.cpp)

@@ -19,7 +19,7 @@
 #include "obsloc/model/observability.hpp"
 #include "obsloc/model/relative_model.hpp"
 #include "obsloc/model/rotation.hpp"
-#include "swarm_nmpc_ceres.hpp"
+#include "swarm_nmpc_solver.hpp"
 
 namespace obsloc {
 
@@ -32,6 +32,16 @@ SwarmNmpcController::SwarmNmpcController(const NmpcParams& params, int robots, d
   if (params_.warm_start_states != "shift" && params_.warm_start_states != "roll_out") {
     throw std::invalid_argument("NMPC: warm_start_states '" + params_.warm_start_states +
                                 "' is not one of: shift, roll_out");
+  }
+  if (params_.swarm_solver != "stagewise" && params_.swarm_solver != "ceres") {
+    throw std::invalid_argument("swarm NMPC: swarm_solver '" + params_.swarm_solver +
+                                "' is not one of: stagewise, ceres");
+  }
+  if (params_.swarm_solver == "stagewise" && params_.line_search_interpolation != "quadratic" &&
+      params_.line_search_iterations > 0) {
+    throw std::invalid_argument("swarm NMPC: the stagewise solver's line search interpolates "
+                                "quadratically only (line_search_interpolation '" +
+                                params_.line_search_interpolation + "')");
   }
   if (params_.swarm_observability_pairs != "star" && params_.swarm_observability_pairs != "all") {
     throw std::invalid_argument("swarm NMPC: swarm_observability_pairs '" +
@@ -137,7 +147,7 @@ NmpcSolveReport SwarmNmpcController::solve_at(const SwarmControllerInput& in, bo
   }
   widen_safe_radii(in);
   if (changed || !solver_) {
-    solver_ = std::make_unique<SwarmNmpcCeresSolver>(problems_, u_, follower_radius_);
+    solver_ = std::make_unique<SwarmNmpcSolver>(problems_, u_, follower_radius_, params_.swarm_solver);
   }
   // Every follower's pair view moves alike (same stages elapsed, same clip), so v_0 agrees.
   to_pair_inputs();
@@ -238,7 +248,7 @@ Eigen::VectorXd SwarmNmpcController::safe_first_command(const SwarmControllerInp
   return filter_swarm_commands(clipped, yaw, pairs, params_.swarm_safety_rate, params_.v_min, params_.v_max).u;
 }
 
-// J_O of the plan through the residuals the solver uses (swarm_nmpc_ceres.hpp).
+// J_O of the plan through the residuals the solver uses (swarm_nmpc_solver.hpp).
 double SwarmNmpcController::plan_observability_cost() const {
   return swarm_plan_observability_cost(problems_, u_, params_);
 }

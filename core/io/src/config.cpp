@@ -361,6 +361,7 @@ Config read_config(const Reader& r) {
   }
   n.swarm_observability_form = r.choice("nmpc.swarm_observability_form", {"sum", "soft_min"});
   n.swarm_observability_p = r.number("nmpc.swarm_observability_p", 1.0, 64.0);
+  n.swarm_solver = r.choice("nmpc.swarm_solver", {"stagewise", "ceres"});
   n.w_C_follows_trace_P = r.boolean("nmpc.w_C_follows_trace_P");
   n.x_lower = r.vec3("nmpc.x_lower", -1e6, 1e6);
   n.x_upper = r.vec3("nmpc.x_upper", -1e6, 1e6);
@@ -384,6 +385,12 @@ Config read_config(const Reader& r) {
   n.initial_trust_region_radius = r.positive("nmpc.initial_trust_region_radius", 1e16);
   n.line_search_iterations = r.integer("nmpc.line_search_iterations", 0, 1000);
   n.line_search_interpolation = r.choice("nmpc.line_search_interpolation", {"cubic", "quadratic"});
+  if (c.sim.robots > 2 && n.swarm_solver == "stagewise" && n.line_search_interpolation == "cubic" &&
+      n.line_search_iterations > 0) {
+    r.fail("nmpc.line_search_interpolation", r.value("nmpc.line_search_interpolation"),
+           "the swarm's stagewise solver (nmpc.swarm_solver) interpolates quadratically only; "
+           "set nmpc.swarm_solver: ceres for cubic");
+  }
   n.warm_start_states = r.choice("nmpc.warm_start_states", {"shift", "roll_out"});
 
   c.task.scenario = r.choice("task.scenario", {"localize", "formation"});

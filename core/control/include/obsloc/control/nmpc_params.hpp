@@ -26,6 +26,9 @@ struct NmpcParams {
   std::string swarm_observability_pairs = defaults::nmpc::swarm_observability_pairs;
   std::string swarm_observability_form = defaults::nmpc::swarm_observability_form;
   double swarm_observability_p = defaults::nmpc::swarm_observability_p;
+  // The swarm NMPC's solver (M > 2): "stagewise" (Ceres' Levenberg-Marquardt on the
+  // block-tridiagonal normal equations of the stages) | "ceres" (ceres::Solve, as the pair's).
+  std::string swarm_solver = defaults::nmpc::swarm_solver;
   // J_C (eq. 11): w_C * ||p_k - p~_k||^2; the task sets w_C (0 when there is none).
   // Remark 3: w_C scaled by tr(P0) / tr(P), capped at w_C
   bool w_C_follows_trace_P = defaults::nmpc::w_C_follows_trace_P;

@@ -28,7 +28,7 @@ namespace obsloc {
 
 class NmpcProblem;
 class NmpcWarmStart;
-class SwarmNmpcCeresSolver;
+class SwarmNmpcSolver;
 
 // What the swarm controller knows when it plans: follower f's estimate at index f - 1.
 struct SwarmControllerInput {
@@ -89,7 +89,7 @@ class SwarmNmpcController {
   // 8d's planned radius of every pair (0-1, .., 0-(M-1), then 1-2, 1-3, .., 2-3, ..): the
   // pair's planned safe distance plus the margin of the estimates' uncertainty.
   std::vector<double> follower_radius_;
-  std::unique_ptr<SwarmNmpcCeresSolver> solver_;
+  std::unique_ptr<SwarmNmpcSolver> solver_;
   int failures_ = 0;
   NmpcSolveReport last_report_;
 };
