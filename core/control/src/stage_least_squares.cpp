@@ -326,10 +326,10 @@ NmpcSolveReport StageLeastSquares::solve(const NmpcParams& settings) {
                        (w.upper.array() < std::numeric_limits<double>::infinity()).any();
   auto project = [&](Eigen::VectorXd& x) { x = x.cwiseMax(w.lower).cwiseMin(w.upper); };
   auto elapsed = [&] { return ms_since(start); };
-  auto finish = [&](bool usable, const std::string& termination, double cost) {
+  auto finish = [&](bool usable, const std::string& termination, double value) {
     report.solve_ms = elapsed();
     report.termination = termination;
-    report.cost = 2.0 * cost;
+    report.cost = 2.0 * value;
     report.ok = usable && std::isfinite(report.cost);
     if (usable && !report.ok) report.termination = "non-finite plan";
     return report;
@@ -341,11 +341,11 @@ NmpcSolveReport StageLeastSquares::solve(const NmpcParams& settings) {
   auto write_back = [&] {
     for (const Variable& v : variables_) Eigen::Map<Eigen::VectorXd>(v.values, v.size) = w.z.segment(v.offset, v.size);
   };
-  double cost = 0.0;
+  double current_cost = 0.0;
   auto t = Clock::now();
-  const bool evaluated = evaluate(w.z, &cost, /*jacobians=*/true);
+  const bool evaluated = evaluate(w.z, &current_cost, /*jacobians=*/true);
   report.jacobian_ms += ms_since(t);
-  if (!evaluated) return finish(false, "FAILURE: residual and Jacobian evaluation failed", cost);
+  if (!evaluated) return finish(false, "FAILURE: residual and Jacobian evaluation failed", current_cost);
   write_back();
   // Jacobi scaling (Ceres' jacobi_scaling): 1 / (1 + |column of J|), fixed at iteration 0.
   for (int s = 0; s < stages_; ++s) {
@@ -356,7 +356,7 @@ NmpcSolveReport StageLeastSquares::solve(const NmpcParams& settings) {
     project(w.trial);
     return (w.z - w.trial).lpNorm<Eigen::Infinity>() <= kGradientTolerance;
   };
-  if (gradient_converged()) return finish(true, "CONVERGENCE", cost);
+  if (gradient_converged()) return finish(true, "CONVERGENCE", current_cost);
 
   double radius = settings.initial_trust_region_radius;
   double decrease_factor = 2.0;
@@ -380,8 +380,8 @@ NmpcSolveReport StageLeastSquares::solve(const NmpcParams& settings) {
       d.triangularView<Eigen::Lower>() = sc.asDiagonal() * w.normal.diagonal(s) * sc.asDiagonal();
       d.diagonal() += d.diagonal().cwiseMax(kMinLmDiagonal).cwiseMin(kMaxLmDiagonal) / radius;
       if (s + 1 < stages_) {
-        const int t = w.system.coupled_rows();
-        w.system.upper(s).bottomRows(t) = sc.tail(t).asDiagonal() * w.normal.upper(s).bottomRows(t) *
+        const int rows = w.system.coupled_rows();
+        w.system.upper(s).bottomRows(rows) = sc.tail(rows).asDiagonal() * w.normal.upper(s).bottomRows(rows) *
                                           w.scale.segment((s + 1) * n, n).asDiagonal();
       }
     }
@@ -415,7 +415,7 @@ NmpcSolveReport StageLeastSquares::solve(const NmpcParams& settings) {
     report.linear_solver_ms += ms_since(t);
     if (!valid) {
       if (++invalid_steps >= kMaxConsecutiveInvalidSteps) {
-        return finish(false, "FAILURE: consecutive invalid steps", cost);
+        return finish(false, "FAILURE: consecutive invalid steps", current_cost);
       }
       reject();
       if (radius <= kMinTrustRegionRadius) {
@@ -449,14 +449,14 @@ NmpcSolveReport StageLeastSquares::solve(const NmpcParams& settings) {
       bool prev_valid = false;
       bool success = true;
       int searched = 0;
-      while (!cur_valid || cur_value > cost + kSufficientDecrease * g0 * cur_x) {
+      while (!cur_valid || cur_value > current_cost + kSufficientDecrease * g0 * cur_x) {
         if (++searched >= settings.line_search_iterations) {
           success = false;
           break;
         }
         const double lo = kMaxStepContraction * cur_x, hi = kMinStepContraction * cur_x;
         const double next = !cur_valid ? std::min(std::max(0.5 * cur_x, lo), hi)
-                                       : interpolated_step(cost, g0, cur_x, cur_value, prev_valid, prev_x,
+                                       : interpolated_step(current_cost, g0, cur_x, cur_value, prev_valid, prev_x,
                                                            prev_value, lo, hi);
         if (next * direction_norm < kMinStepSize) {
           success = false;
@@ -483,11 +483,11 @@ NmpcSolveReport StageLeastSquares::solve(const NmpcParams& settings) {
       termination = "CONVERGENCE";
       break;
     }
-    if (std::abs(cost - candidate_cost) <= kFunctionTolerance * cost) {
+    if (std::abs(current_cost - candidate_cost) <= kFunctionTolerance * current_cost) {
       termination = "CONVERGENCE";
       break;
     }
-    const double rho = (cost - candidate_cost) / model_change;
+    const double rho = (current_cost - candidate_cost) / model_change;
     if (!(rho > kMinRelativeDecrease)) {
       reject();
       if (radius <= kMinTrustRegionRadius) {
@@ -497,7 +497,7 @@ NmpcSolveReport StageLeastSquares::solve(const NmpcParams& settings) {
       continue;
     }
     w.z.swap(w.candidate);
-    cost = candidate_cost;
+    current_cost = candidate_cost;
     write_back();
     radius = std::min(kMaxTrustRegionRadius, radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)));
     decrease_factor = 2.0;
@@ -506,15 +506,15 @@ NmpcSolveReport StageLeastSquares::solve(const NmpcParams& settings) {
                       (settings.max_solve_ms > 0.0 && elapsed() >= settings.max_solve_ms);
     if (last) break;
     t = Clock::now();
-    const bool ok = evaluate(w.z, &cost, true);
+    const bool ok = evaluate(w.z, &current_cost, true);
     report.jacobian_ms += ms_since(t);
-    if (!ok) return finish(false, "FAILURE: residual and Jacobian evaluation failed", cost);
+    if (!ok) return finish(false, "FAILURE: residual and Jacobian evaluation failed", current_cost);
     if (gradient_converged()) {
       termination = "CONVERGENCE";
       break;
     }
   }
-  return finish(true, termination, cost);
+  return finish(true, termination, current_cost);
 }
 
 }  // namespace obsloc
