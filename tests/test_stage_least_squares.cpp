@@ -170,8 +170,8 @@ void solve_with_ceres(Chain& c, const NmpcParams& settings) {
   ASSERT_TRUE(r.ok) << r.termination;
 }
 
-NmpcSolveReport solve_stagewise(Chain& c, const NmpcParams& settings) {
-  StageLeastSquares problem(Chain::kStages);
+// The chain as a StageLeastSquares: stage k = u_k and x_{k+1}.
+void add_chain(StageLeastSquares& problem, Chain& c) {
   const double inf = std::numeric_limits<double>::infinity();
   for (int k = 0; k < Chain::kStages; ++k) {
     problem.add_variable(k, &c.u[static_cast<std::size_t>(k)], 1, kUMin, kUMax);
@@ -180,6 +180,11 @@ NmpcSolveReport solve_stagewise(Chain& c, const NmpcParams& settings) {
   c.residuals([&](ceres::CostFunction* f, const std::vector<double*>& b) {
     problem.add_residual(std::unique_ptr<ceres::CostFunction>(f), b);
   });
+}
+
+NmpcSolveReport solve_stagewise(Chain& c, const NmpcParams& settings) {
+  StageLeastSquares problem(Chain::kStages);
+  add_chain(problem, c);
   return problem.solve(settings);
 }
 
@@ -216,14 +221,7 @@ TEST(StageLeastSquares, ConvergedSolveLowersTheCostAndReportsIt) {
   settings.max_iterations = 100;
   Chain c;
   StageLeastSquares problem(Chain::kStages);
-  const double inf = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < Chain::kStages; ++k) {
-    problem.add_variable(k, &c.u[static_cast<std::size_t>(k)], 1, kUMin, kUMax);
-    problem.add_variable(k, c.x[static_cast<std::size_t>(k + 1)].data(), 2, -inf, inf);
-  }
-  c.residuals([&](ceres::CostFunction* f, const std::vector<double*>& b) {
-    problem.add_residual(std::unique_ptr<ceres::CostFunction>(f), b);
-  });
+  add_chain(problem, c);
   const double before = problem.cost();
   const NmpcSolveReport r = problem.solve(settings);
   ASSERT_TRUE(r.ok);

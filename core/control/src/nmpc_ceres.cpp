@@ -36,16 +36,15 @@ std::unique_ptr<ceres::CostFunction> make_residual(const NmpcTerm& term, const N
   }
 }
 
-// The problem owns its cost functions; blocks are never removed.
-ceres::Problem::Options problem_options() {
+}  // namespace
+
+std::unique_ptr<ceres::Problem> make_nmpc_ceres_problem() {
   ceres::Problem::Options options;
   options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
   options.enable_fast_removal = false;
-  return options;
+  return std::make_unique<ceres::Problem>(options);
 }
-
-}  // namespace
 
 std::unique_ptr<StageCost> make_stage_cost(const NmpcProblem& problem, int k, bool observability) {
   const NmpcParams& p = problem.params();
@@ -61,7 +60,7 @@ std::unique_ptr<StageCost> make_stage_cost(const NmpcProblem& problem, int k, bo
 }
 
 NmpcCeresSolver::NmpcCeresSolver(NmpcProblem& problem)
-    : problem_(problem), ceres_(std::make_unique<ceres::Problem>(problem_options())) {
+    : problem_(problem), ceres_(make_nmpc_ceres_problem()) {
   const int n = problem.horizon();
   const NmpcParams& p = problem.params();
   NmpcPlan& plan = problem.plan();

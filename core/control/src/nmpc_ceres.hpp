@@ -33,6 +33,10 @@ std::unique_ptr<StageCost> make_stage_cost(const NmpcProblem& problem, int k,
 // its form): the sum over the horizon of the squared ObservabilityCost.
 double plan_observability_cost(const NmpcProblem& problem, const NmpcParams& params);
 
+// An empty ceres::Problem as every NMPC builds it: it owns its cost functions, blocks are
+// never removed.
+std::unique_ptr<ceres::Problem> make_nmpc_ceres_problem();
+
 // One Solve of a built NMPC problem with the solver settings of `settings` (the options
 // every NMPC uses: LM, sparse normal Cholesky, one thread, the line search); ok: Ceres'
 // Summary::IsSolutionUsable() and a finite cost (the caller checks its plan is finite).

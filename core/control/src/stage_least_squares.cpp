@@ -106,6 +106,8 @@ struct StageLeastSquares::Residual {
   std::vector<const double*> constant;  // per parameter block, where variable is -1
   int rows = 0, cols = 0;               // cols: the entries of its variable blocks
   int row_offset = 0, jacobian_offset = 0;
+  int first_stage = -1;                 // of its variables (-1: none)
+  bool couples = false;                 // it reads first_stage and the next one
 };
 
 // Everything a solve needs, sized once the layout is known.
@@ -132,6 +134,7 @@ class StageLeastSquares::Workspace {
   Eigen::VectorXd r, r_trial, model;  // residuals at z and at a trial point, J * step
   std::vector<double> jacobians;    // per residual, per variable block: rows x size, row-major
   BlockTridiagonal normal, system;  // J^T J at z; the damped, scaled copy factored
+  bool bounded = false;             // any finite bound (Ceres then runs the line search)
   std::vector<const double*> params;
   std::vector<double*> jacobian_ptrs;
 };
@@ -179,6 +182,8 @@ void StageLeastSquares::add_residual(std::unique_ptr<ceres::CostFunction> cost,
     throw std::invalid_argument("StageLeastSquares: a residual reading stages " + std::to_string(first) +
                                 " and " + std::to_string(last) + " (at most one apart)");
   }
+  res.first_stage = last >= 0 ? first : -1;
+  res.couples = last == first + 1;
   res.rows = cost->num_residuals();
   res.cost = std::move(cost);
   residuals_.push_back(std::move(res));
@@ -209,17 +214,11 @@ void StageLeastSquares::finish_layout() {
   // on (the NMPC's: the positions, after the inputs).
   int first_coupled = stage_size_;
   for (const Residual& res : residuals_) {
-    int first = stages_, last = -1;
-    for (int v : res.variable) {
-      if (v < 0) continue;
-      first = std::min(first, variables_[static_cast<std::size_t>(v)].stage);
-      last = std::max(last, variables_[static_cast<std::size_t>(v)].stage);
-    }
-    if (last != first + 1) continue;
+    if (!res.couples) continue;
     for (int v : res.variable) {
       if (v < 0) continue;
       const Variable& var = variables_[static_cast<std::size_t>(v)];
-      if (var.stage == first) first_coupled = std::min(first_coupled, var.offset - var.stage * stage_size_);
+      if (var.stage == res.first_stage) first_coupled = std::min(first_coupled, var.offset - var.stage * stage_size_);
     }
   }
   work_->normal.set_coupled_rows(stage_size_ - first_coupled);
@@ -228,6 +227,8 @@ void StageLeastSquares::finish_layout() {
     work_->lower.segment(v.offset, v.size).setConstant(v.lower);
     work_->upper.segment(v.offset, v.size).setConstant(v.upper);
   }
+  work_->bounded = (work_->lower.array() > -std::numeric_limits<double>::infinity()).any() ||
+                   (work_->upper.array() < std::numeric_limits<double>::infinity()).any();
 }
 
 // The cost at z; with `jacobians` the residuals kept (r), J per block, the gradient J^T r and
@@ -322,11 +323,14 @@ NmpcSolveReport StageLeastSquares::solve(const NmpcParams& settings) {
   if (!work_) finish_layout();
   Workspace& w = *work_;
   const int n = stage_size_;
-  const bool bounded = (w.lower.array() > -std::numeric_limits<double>::infinity()).any() ||
-                       (w.upper.array() < std::numeric_limits<double>::infinity()).any();
   auto project = [&](Eigen::VectorXd& x) { x = x.cwiseMax(w.lower).cwiseMin(w.upper); };
   auto elapsed = [&] { return ms_since(start); };
+  // The values end at the last accepted point (the projected start if none was).
+  auto write_back = [&] {
+    for (const Variable& v : variables_) Eigen::Map<Eigen::VectorXd>(v.values, v.size) = w.z.segment(v.offset, v.size);
+  };
   auto finish = [&](bool usable, const std::string& termination, double value) {
+    write_back();
     report.solve_ms = elapsed();
     report.termination = termination;
     report.cost = 2.0 * value;
@@ -338,15 +342,11 @@ NmpcSolveReport StageLeastSquares::solve(const NmpcParams& settings) {
   // Iteration 0: the values, projected onto the bounds; cost, Jacobian, gradient there.
   for (const Variable& v : variables_) w.z.segment(v.offset, v.size) = Eigen::Map<const Eigen::VectorXd>(v.values, v.size);
   project(w.z);
-  auto write_back = [&] {
-    for (const Variable& v : variables_) Eigen::Map<Eigen::VectorXd>(v.values, v.size) = w.z.segment(v.offset, v.size);
-  };
   double current_cost = 0.0;
   auto t = Clock::now();
   const bool evaluated = evaluate(w.z, &current_cost, /*jacobians=*/true);
   report.jacobian_ms += ms_since(t);
   if (!evaluated) return finish(false, "FAILURE: residual and Jacobian evaluation failed", current_cost);
-  write_back();
   // Jacobi scaling (Ceres' jacobi_scaling): 1 / (1 + |column of J|), fixed at iteration 0.
   for (int s = 0; s < stages_; ++s) {
     w.scale.segment(s * n, n) = (1.0 + w.normal.diagonal(s).diagonal().array().sqrt()).inverse().matrix();
@@ -440,7 +440,7 @@ NmpcSolveReport StageLeastSquares::solve(const NmpcParams& settings) {
     double candidate_cost = 0.0;
     bool candidate_valid = phi(1.0, &candidate_cost);
     w.candidate = w.trial;
-    if (bounded && settings.line_search_iterations > 0) {
+    if (w.bounded && settings.line_search_iterations > 0) {
       const double g0 = w.gradient.dot(w.step);
       const double direction_norm = w.step.lpNorm<Eigen::Infinity>();
       double cur_x = 1.0, cur_value = candidate_cost;
@@ -498,7 +498,6 @@ NmpcSolveReport StageLeastSquares::solve(const NmpcParams& settings) {
     }
     w.z.swap(w.candidate);
     current_cost = candidate_cost;
-    write_back();
     radius = std::min(kMaxTrustRegionRadius, radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)));
     decrease_factor = 2.0;
     // The next iteration's Jacobian (none after the last: Ceres evaluates it anyway).

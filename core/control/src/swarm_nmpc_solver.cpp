@@ -69,14 +69,6 @@ std::vector<SwarmObservabilityTerm> swarm_observability_terms(
 
 bool soft_min(const NmpcParams& p) { return p.swarm_observability_form == "soft_min"; }
 
-ceres::Problem::Options problem_options() {
-  ceres::Problem::Options options;
-  options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
-  options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
-  options.enable_fast_removal = false;
-  return options;
-}
-
 }  // namespace
 
 SwarmNmpcSolver::SwarmNmpcSolver(std::vector<std::unique_ptr<NmpcProblem>>& followers,
@@ -99,7 +91,7 @@ SwarmNmpcSolver::SwarmNmpcSolver(std::vector<std::unique_ptr<NmpcProblem>>& foll
   };
 
   if (back_end == "ceres") {
-    ceres_ = std::make_unique<ceres::Problem>(problem_options());
+    ceres_ = make_nmpc_ceres_problem();
     for (std::size_t f = 0; f < followers.size(); ++f) {
       for (int k = 0; k <= n; ++k) ceres_->AddParameterBlock(position(f, k), 2);
       ceres_->SetParameterBlockConstant(position(f, 0));  // 8c

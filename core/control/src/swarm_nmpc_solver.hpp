@@ -32,10 +32,8 @@ class OrderedGroups;
 }  // namespace ceres
 
 namespace obsloc {
-class StageLeastSquares;
-}  // namespace obsloc
 
-namespace obsloc {
+class StageLeastSquares;
 
 // J_O (eq. 10) of the swarm's plan through the residuals the solver uses: the 0-f pairs'
 // ObservabilityCost on each follower's pair view of the inputs (which must be up to date
